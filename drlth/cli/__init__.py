@@ -1,0 +1,1 @@
+"""The ``drlth`` command line. Each sub-command lives in its own module."""
