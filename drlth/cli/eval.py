@@ -1,0 +1,88 @@
+"""``drlth eval``: evaluate a policy (planner or checkpoint) on towns x tasks or density levels."""
+
+from __future__ import annotations
+
+import json
+import os
+
+
+def register(sub) -> None:
+    """Add the ``eval`` sub-command."""
+    p = sub.add_parser("eval", help="evaluate a policy: SR/AT/ALV/AAV/PS with intervals")
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("--policy", help="classical planner: dwa, orca, route")
+    who.add_argument("--checkpoint", help="trained checkpoint directory")
+    p.add_argument("--method", help="method label in the records (default: policy name)")
+    p.add_argument("--town", nargs="+", default=["Town02"], help="towns (Table II cells)")
+    p.add_argument("--task", nargs="+", type=int, help="tasks 1 and/or 2 (Table II)")
+    p.add_argument("--density", nargs="+", type=float, help="normalised densities 0.0..0.5")
+    p.add_argument("--weather", default="", help="weather: sunny, night, fog, rain")
+    p.add_argument("--episodes", type=int, default=20, help="episodes per cell (default 20)")
+    p.add_argument("--seed-offset", type=int, default=0, help="first evaluation seed offset")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
+    p.add_argument("--out", help="folder for episodes.csv, trajectories/, summary.json")
+    p.add_argument("--record-alphas", action="store_true", help="record the policy's alphas")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print one JSON record per cell")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Handler of ``drlth eval``."""
+    from drlth.errors import ConfigError
+    from drlth.eval.records import json_record
+    from drlth.eval.runner import (
+        EnvSpec,
+        PolicySpec,
+        density_env_id,
+        evaluate,
+        task_env_id,
+        write_outputs,
+    )
+
+    if args.policy:
+        pspec = PolicySpec("planner", args.policy)
+    else:
+        pspec = PolicySpec("checkpoint", args.checkpoint)
+    if not args.task and args.density is None:
+        raise ConfigError("give --task K (Table II cells) or --density D (Tables III/IV)")
+    cells = []
+    for d in args.density or []:
+        if not 0.0 <= d <= 0.5 + 1e-9:
+            raise ConfigError(f"--density must lie in [0, 0.5], got {d}")
+        cells.append(
+            EnvSpec(density_env_id(d), town="Town02", density=round(d, 1), weather=args.weather)
+        )
+    for town in args.town if args.task else []:
+        for k in args.task:
+            if k not in (1, 2):
+                raise ConfigError(f"--task must be 1 or 2, got {k}")
+            cells.append(EnvSpec(task_env_id(town, k), town=town, task=k, weather=args.weather))
+    all_rows, sums = [], []
+    for spec in cells:
+        rows, s = evaluate(
+            pspec,
+            spec,
+            episodes=args.episodes,
+            seed_offset=args.seed_offset,
+            workers=args.workers,
+            out_dir=args.out,
+            method=args.method,
+            record_alphas=args.record_alphas,
+            progress=not args.no_progress,
+        )
+        all_rows += rows
+        sums.append(s)
+        if args.json:
+            print(json.dumps(json_record(s)), flush=True)
+        else:
+            cell = f"task {s['task']}" if s["task"] is not None else f"density {s['density']}"
+            print(
+                f"{s['method']:>8} {s['town']:>7} {cell:>11}: SR {s['success']}/{s['episodes']}"
+                f" [{s['sr_lo']:.2f}, {s['sr_hi']:.2f}]  AT {s['at_s']:.2f} s  ALV"
+                f" {s['alv']:.2f}  AAV {s['aav']:.2f}  PS {s['ps']:.3f}"
+                f"  (collision {s['collision']}, timeout {s['timeout']})"
+            )
+    if args.out:
+        write_outputs(args.out, all_rows, sums)
+    return 0

@@ -1,0 +1,103 @@
+"""``drlth sim info|render``: inspect and animate scenarios of the built-in simulator."""
+
+from __future__ import annotations
+
+import json
+
+
+def _env_id(args) -> str:
+    if getattr(args, "density", None) is not None:
+        return f"DRLTH/Density-{args.density:.1f}-v0"
+    return f"DRLTH/{args.town}-Task{args.task}-v0"
+
+
+def _info(args) -> int:
+    import numpy as np
+    from gymnasium.utils import seeding
+
+    from drlth.maps import load_town
+    from drlth.sim.scenario import TABLE_I, sample_route, task_scenario
+
+    sc = task_scenario(args.town, args.task)
+    town = load_town(sc.town)
+    lengths = []
+    for seed in range(args.seeds):
+        rng = seeding.np_random(seed)[0]
+        rng.integers(0, 2**63 - 1)  # the world draws the episode seed first
+        length = sc.route_length_m * (1.0 + sc.route_spread * float(rng.uniform(-1.0, 1.0)))
+        lengths.append(sample_route(town, rng, length, sc.subgoal_spacing_m).length)
+    rec = {
+        "town": sc.town,
+        "task": args.task,
+        "pedestrians": sc.pedestrians,
+        "cyclists": sc.cyclists,
+        "vehicles": sc.vehicles,
+        "parked_cars": sc.parked_cars,
+        "barriers": sc.barriers,
+        "mean_route_length_m": round(float(np.mean(lengths)), 2),
+        "table_i_route_length_m": TABLE_I[(sc.town, args.task)][3],
+        "seeds": args.seeds,
+    }
+    if args.json:
+        print(json.dumps(rec))
+    else:
+        for k, v in rec.items():
+            print(f"{k:>24}: {v}")
+    return 0
+
+
+def _render(args) -> int:
+    import imageio.v2 as imageio
+    import numpy as np
+    from tqdm import tqdm
+
+    import drlth.envs as envs
+    from drlth.planners import make_planner
+
+    env = envs.make(_env_id(args), render_mode="rgb_array", extra_obs=("ranges", "agents"),
+                    weather=args.weather)  # fmt: skip
+    policy = make_planner(args.policy)
+    obs, _ = env.reset(seed=args.seed)
+    policy.reset(args.seed)
+    frames = [env.render()]
+    outcome = ""
+    for _ in tqdm(range(args.steps), desc="render", unit="step"):
+        obs, _, term, trunc, info = env.step(policy.act(obs))
+        frames.append(env.render())
+        if term or trunc:
+            outcome = info["outcome"]
+            break
+    fps = int(round(1.0 / env.env_config.world.control_dt))
+    if args.out.lower().endswith(".gif"):
+        imageio.mimsave(
+            args.out,
+            [np.asarray(f) for f in frames[:: args.every]],
+            duration=1000 * args.every / fps,
+            loop=0,
+        )
+    else:
+        imageio.imwrite(args.out, frames[-1])
+    print(f"wrote {args.out}: {len(frames[:: args.every])} frames, outcome {outcome or 'running'}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sim", help="inspect and render scenarios")
+    s = p.add_subparsers(dest="sim", metavar="WHAT", required=True)
+    pi = s.add_parser("info", help="scenario counts and mean route length over fixed seeds")
+    pi.add_argument("--town", default="Town02")
+    pi.add_argument("--task", type=int, default=1)
+    pi.add_argument("--seeds", type=int, default=50, help="routes sampled (seeds 0..N-1)")
+    pi.add_argument("--json", action="store_true")
+    pi.set_defaults(func=_info)
+    pr = s.add_parser("render", help="animate an episode (top-down view + BEV + FPV) to a GIF")
+    pr.add_argument("--town", default="Town02")
+    pr.add_argument("--task", type=int, default=1)
+    pr.add_argument("--density", type=float, default=None, help="a density-sweep level instead")
+    pr.add_argument("--seed", type=int, default=0)
+    pr.add_argument("--policy", default="route", help="classical planner driving the robot")
+    pr.add_argument("--weather", default="sunny")
+    pr.add_argument("--steps", type=int, default=300, help="at most this many control steps")
+    pr.add_argument("--every", type=int, default=2, help="keep every k-th frame")
+    pr.add_argument("--out", default="scene.gif")
+    pr.set_defaults(func=_render)

@@ -1,0 +1,265 @@
+"""The batched core shared by :class:`~drlth.envs.env.DRLTHEnv` and the native VectorEnv.
+
+It owns the :class:`~drlth.sim.world.World`, the reward tracker (Eq. 2-10),
+the frame history and the per-environment random generators, and turns a
+world step into observations, rewards, terminations and infos. It does not
+reset on its own: the VectorEnv adds autoreset, the single Env does not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from drlth.config import load_dataclass
+from drlth.envs.reward import TERMS, RewardConfig, RewardTracker, total
+from drlth.errors import ConfigError, SensorDataError
+from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
+from drlth.sim.scenario import ScenarioConfig
+from drlth.sim.sensors import SensorConfig
+from drlth.sim.world import WEATHERS, World, WorldConfig
+
+#: Optional observation keys (docs/ARCHITECTURE.md).
+EXTRA_OBS = ("ranges", "agents")
+AGENTS_K = 32
+OUTCOMES = ("", "success", "collision", "timeout")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines an environment (loaded strictly from YAML or kwargs)."""
+
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    history: int = 6
+    """Frames per observation stack T (1 for trainers that keep their own history)."""
+    extra_obs: tuple[str, ...] = ()
+    """Optional observation keys: ``ranges`` (LiDAR ranges), ``agents`` (states in range)."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.history, int) or self.history < 1:
+            raise ConfigError(f"history must be a positive integer, got {self.history!r}")
+        bad = [k for k in self.extra_obs if k not in EXTRA_OBS]
+        if bad:
+            raise ConfigError(
+                f"unknown extra observation key(s) {bad}; choose from {', '.join(EXTRA_OBS)}"
+            )
+
+
+def make_config(base: dict[str, Any] | None = None, **kwargs: Any) -> EnvConfig:
+    """An :class:`EnvConfig` from a registered base mapping updated by user ``kwargs``.
+
+    Convenience keywords: ``weather`` (sets ``world.weather``), ``crowd_model``
+    (sets ``scenario.crowd_model``); nested mappings ``scenario``, ``world``,
+    ``reward`` update the base key by key. Unknown keys raise ConfigError.
+    """
+    data: dict[str, Any] = {
+        k: (dict(v) if isinstance(v, dict) else v) for k, v in (base or {}).items()
+    }
+    for key in ("scenario", "world", "reward"):
+        data.setdefault(key, {})
+    if "weather" in kwargs:
+        data["world"]["weather"] = kwargs.pop("weather")
+    if "crowd_model" in kwargs:
+        data["scenario"]["crowd_model"] = kwargs.pop("crowd_model")
+    for key, value in kwargs.items():
+        if key in ("scenario", "world", "reward"):
+            if isinstance(value, dict):
+                data[key].update(value)
+            else:
+                data[key] = value
+        elif key == "extra_obs":
+            data[key] = tuple(value)
+        else:
+            data[key] = value
+    for key in ("scenario", "world", "reward"):
+        if not isinstance(data[key], dict):
+            from drlth.config import to_dict
+
+            data[key] = to_dict(data[key])
+    if "extra_obs" in data:
+        data["extra_obs"] = list(data["extra_obs"])
+    return load_dataclass(EnvConfig, data)
+
+
+class EnvCore:
+    """E environments: world + reward + history, without autoreset.
+
+    :param config: the environment definition.
+    :param num_envs: E.
+    """
+
+    def __init__(self, config: EnvConfig, num_envs: int) -> None:
+        self.config = config
+        self.num_envs = E = int(num_envs)
+        wc = config.world
+        self.world = World(config.scenario, E, wc, SensorConfig())
+        self.reward = RewardTracker(E, config.reward, wc.control_dt)
+        T = config.history
+        self.fpv = np.zeros((E, T, 84, 84), np.uint8)
+        self.bev = np.zeros((E, T, 64, 64), np.uint8)
+        R = self.world.sensor_config.beams
+        self._fpv_now = np.zeros((E, 84, 84), np.uint8)
+        self._bev_now = np.zeros((E, 64, 64), np.uint8)
+        self._ranges = np.zeros((E, R), np.float32)
+        self.rngs: list[np.random.Generator] = [np.random.default_rng(i) for i in range(E)]
+        self.episode_return = np.zeros(E, np.float64)
+        self.lidar_range = float(self.world.sensor_config.lidar_range)
+        self.single_observation_space = self._observation_space()
+        self.single_action_space = spaces.Box(
+            low=np.array([0.0, -wc.w_max], np.float32),
+            high=np.array([wc.v_max, wc.w_max], np.float32),
+            dtype=np.float32,
+        )
+
+    def _observation_space(self) -> spaces.Dict:
+        T = self.config.history
+        d: dict[str, spaces.Space] = {
+            "fpv": spaces.Box(0, 1, (T, 84, 84), np.uint8),
+            "bev": spaces.Box(0, 1, (T, 64, 64), np.uint8),
+            "velocity": spaces.Box(
+                np.array([0.0, -self.config.world.w_max], np.float32),
+                np.array([self.config.world.v_max, self.config.world.w_max], np.float32),
+                dtype=np.float32,
+            ),
+            "goal": spaces.Box(
+                np.array([0.0, -1.0, -1.0], np.float32),
+                np.array([np.inf, 1.0, 1.0], np.float32),
+                dtype=np.float32,
+            ),
+        }
+        if "ranges" in self.config.extra_obs:
+            R = self.world.sensor_config.beams
+            d["ranges"] = spaces.Box(0.0, self.lidar_range, (R,), np.float32)
+        if "agents" in self.config.extra_obs:
+            d["agents"] = spaces.Box(-np.inf, np.inf, (AGENTS_K, 7), np.float32)
+        return spaces.Dict(d)
+
+    # ----------------------------------------------------------------- reset
+
+    def seed_env(self, e: int, seed: int | None) -> None:
+        """Give env ``e`` a fresh generator (``None``: from OS entropy)."""
+        from gymnasium.utils import seeding
+
+        self.rngs[e] = seeding.np_random(seed)[0]
+
+    def reset_envs(self, envs: np.ndarray) -> None:
+        """Start new episodes in ``envs`` and fill their history with the first frame."""
+        w = self.world
+        for e in envs:
+            w.reset_env(int(e), self.rngs[int(e)])
+        w._pack_primitives()
+        self._sense()
+        envs = np.asarray(envs, np.int64)
+        # DESIGN.md: the history is padded by repeating the first frame
+        self.fpv[envs] = self._fpv_now[envs, None]
+        self.bev[envs] = self._bev_now[envs, None]
+        d = w.goal_robot_frame()[:, 0]
+        self.reward.reset(envs, d[envs].astype(np.float64))
+        self.episode_return[envs] = 0.0
+
+    def _sense(self) -> None:
+        self.world.sense(self._fpv_now, self._bev_now, self._ranges)
+
+    # ----------------------------------------------------------------- step
+
+    def check_action(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Validate [E, 2] actions: NaN/Inf raise, out-of-bounds values are clipped and flagged."""
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (self.num_envs, 2):
+            raise SensorDataError(f"actions must have shape ({self.num_envs}, 2), got {a.shape}")
+        if not np.isfinite(a).all():
+            raise SensorDataError("action holds NaN or infinite values; refusing to step")
+        lo = self.single_action_space.low.astype(np.float64)
+        hi = self.single_action_space.high.astype(np.float64)
+        clipped = np.clip(a, lo, hi)
+        return clipped, np.any(clipped != a, axis=1)
+
+    def step(self, actions: np.ndarray):
+        """One control step of every env. Returns (rewards, terminated, truncated, info arrays)."""
+        a, was_clipped = self.check_action(actions)
+        w = self.world
+        out = w.step(a)
+        self._sense()
+        T = self.config.history
+        if T > 1:
+            self.fpv[:, :-1] = self.fpv[:, 1:]
+            self.bev[:, :-1] = self.bev[:, 1:]
+        self.fpv[:, -1] = self._fpv_now
+        self.bev[:, -1] = self._bev_now
+        collided = out.collision != NO_COLLISION
+        terms = self.reward.step(
+            out.d_target,
+            out.switched,
+            out.d_target_new,
+            collided,
+            out.wrong_way,
+            w.robot_v,
+            w.robot_w,
+            out.u,
+        )
+        reward = total(terms)
+        success = out.success & ~collided
+        terminated = collided | success
+        truncated = (~terminated) & (w.time >= w.time_limit - 1e-9)
+        self.episode_return += reward
+        outcome = np.where(
+            success, "success", np.where(collided, "collision", np.where(truncated, "timeout", ""))
+        )
+        info: dict[str, Any] = {
+            "pose": w.robot_pose.copy(),
+            "v": w.robot_v.copy(),
+            "w": w.robot_w.copy(),
+            "t": w.time.copy(),
+            "collision": np.array([COLLISION_CLASSES[c] for c in out.collision], dtype=object),
+            "is_success": success,
+            "outcome": outcome.astype(object),
+            "min_ped_dist": out.min_ped_dist,
+            "goal_world": w.goal_world(),
+            "action_clipped": was_clipped,
+            "episode_return": self.episode_return.copy(),
+            "weather": np.array([WEATHERS[k] for k in w.weather], dtype=object),
+        }
+        for k in TERMS:
+            info[f"r_{k}"] = terms[k]
+        return reward.astype(np.float64), terminated, truncated, info
+
+    def observations(self) -> dict[str, np.ndarray]:
+        """Batched observations [E, ...] (fresh arrays, safe to keep)."""
+        w = self.world
+        obs = {
+            "fpv": self.fpv.copy(),
+            "bev": self.bev.copy(),
+            "velocity": np.stack([w.robot_v, w.robot_w], axis=1).astype(np.float32),
+            "goal": w.goal_robot_frame(),
+        }
+        if "ranges" in self.config.extra_obs:
+            obs["ranges"] = np.minimum(self._ranges, self.lidar_range).astype(np.float32)
+        if "agents" in self.config.extra_obs:
+            obs["agents"] = w.agents_robot_frame(AGENTS_K, self.lidar_range)
+        return obs
+
+
+def obs_index(obs: dict[str, np.ndarray], e: int) -> dict[str, np.ndarray]:
+    """Observation of env ``e`` out of a batch."""
+    return {k: v[e] for k, v in obs.items()}
+
+
+def info_index(info: dict[str, Any], e: int) -> dict[str, Any]:
+    """Info of env ``e`` out of a batch, with Python scalars where possible."""
+    out = {}
+    for k, v in info.items():
+        x = v[e]
+        if isinstance(x, np.generic):
+            x = x.item()
+        out[k] = x
+    return out
+
+
+def scenario_replace(cfg: EnvConfig, **kw) -> EnvConfig:
+    """A copy of ``cfg`` with scenario fields replaced."""
+    return replace(cfg, scenario=replace(cfg.scenario, **kw))

@@ -1,0 +1,151 @@
+"""Typed, frozen configuration of a training run (loaded strictly from YAML).
+
+Defaults are the paper's PPO hyperparameters (Sec. IV-A, "PPO"): Adam with
+learning rate 1e-4, discount 0.99, GAE lambda 0.95, batch 256, entropy
+coefficient 0.01, clip 0.1. Values the paper does not give are marked
+*decision*.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from drlth.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyperparameters."""
+
+    learning_rate: float = 1.0e-4
+    """Adam learning rate (paper)."""
+    gamma: float = 0.99
+    """Discount factor (paper)."""
+    gae_lambda: float = 0.95
+    """GAE lambda (paper)."""
+    minibatch_size: int = 256
+    """Samples per gradient step (paper's "batch size 256")."""
+    ent_coef: float = 0.01
+    """Entropy coefficient (paper)."""
+    clip_range: float = 0.1
+    """PPO ratio clip epsilon, Eq. 1 (paper)."""
+    n_steps: int = 256
+    """Rollout length per environment (*decision*)."""
+    n_epochs: int = 4
+    """Passes over each rollout (*decision*)."""
+    chunk_len: int = 32
+    """Contiguous time steps per minibatch chunk; each chunk encodes chunk_len + T - 1
+    frames for chunk_len samples (DESIGN.md section 5; *decision*)."""
+    vf_coef: float = 0.5
+    """Value-loss coefficient (*decision*, as SB3)."""
+    max_grad_norm: float = 0.5
+    """Global gradient-norm clip (*decision*, as SB3)."""
+    target_kl: float | None = None
+    """Stop the epoch loop when approx. KL exceeds 1.5 * target_kl (off when null)."""
+    normalize_advantage: bool = True
+    """Normalise advantages per minibatch (mean 0, std 1)."""
+
+    def __post_init__(self) -> None:
+        if self.n_steps % self.chunk_len:
+            raise ConfigError(
+                f"ppo.n_steps ({self.n_steps}) must be a multiple of ppo.chunk_len "
+                f"({self.chunk_len})"
+            )
+        if self.minibatch_size % self.chunk_len:
+            raise ConfigError(
+                f"ppo.minibatch_size ({self.minibatch_size}) must be a multiple of "
+                f"ppo.chunk_len ({self.chunk_len})"
+            )
+        for name in ("learning_rate", "clip_range", "max_grad_norm"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"ppo.{name} must be > 0, got {getattr(self, name)}")
+        if not (0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
+            raise ConfigError("ppo.gamma must be in (0, 1] and ppo.gae_lambda in [0, 1]")
+        if self.n_epochs < 1 or self.chunk_len < 1:
+            raise ConfigError("ppo.n_epochs and ppo.chunk_len must be >= 1")
+
+
+@dataclass(frozen=True)
+class CurriculumConfig:
+    """The paper's two-stage curriculum: conventional scenarios, then crowded ones.
+
+    Promotion rule (*decision*): move from stage k to k+1 once at least
+    ``min_steps`` env steps were spent in stage k and the success rate over the
+    last ``window`` finished episodes of stage k is >= ``promote_sr``; or,
+    whatever the success rate, after ``max_steps`` env steps in stage k
+    (when set). The last stage runs until ``total_timesteps``.
+    """
+
+    stages: tuple[str, ...] = ("DRLTH/Town02-Stage1-v0", "DRLTH/Town02-Stage2-v0")
+    """Env ids, in order."""
+    promote_sr: float = 0.8
+    """Rolling success rate needed to move on."""
+    window: int = 100
+    """Number of most recent episodes of the stage in the rolling success rate."""
+    min_steps: int = 100_000
+    """Env steps to spend in a stage before promotion is considered."""
+    max_steps: int | None = None
+    """Env steps after which a stage is left whatever its success rate (null: never)."""
+
+    def __post_init__(self) -> None:
+        if not self.stages:
+            raise ConfigError("curriculum.stages must name at least one env id")
+        if not 0.0 <= self.promote_sr <= 1.0:
+            raise ConfigError(f"curriculum.promote_sr must be in [0, 1], got {self.promote_sr}")
+        if self.window < 1:
+            raise ConfigError("curriculum.window must be >= 1")
+
+
+@dataclass(frozen=True)
+class LogConfig:
+    """What a run writes besides checkpoints."""
+
+    csv: bool = True
+    """progress.csv: one row per update."""
+    tensorboard: bool = True
+    """TensorBoard event files under tb/ (skipped with a warning if unavailable)."""
+    progress_bar: bool = True
+    """tqdm bar with return, SR, steps/s and ETA."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """A whole training run."""
+
+    seed: int = 0
+    """Seeds the env resets, the model init, action noise and minibatch order."""
+    total_timesteps: int = 2_000_000
+    """Env steps over all environments and stages."""
+    num_envs: int = 8
+    """Environments stepped together."""
+    history: int = 6
+    """Frames per window, T (paper: 6)."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Extra keyword arguments of drlth.envs.make_vec."""
+    model: dict[str, Any] = field(default_factory=lambda: {"name": "drlth"})
+    """drlth.models.ModelConfig fields (loaded strictly when the model is built)."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO hyperparameters."""
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
+    """Stages and promotion rule."""
+    checkpoint_every: int = 10
+    """Updates between checkpoints (one is also written at the end)."""
+    keep_checkpoints: int = 3
+    """Most recent checkpoints kept on disk."""
+    torch_threads: int = 0
+    """torch.set_num_threads (0: leave torch's default)."""
+    log: LogConfig = field(default_factory=LogConfig)
+    """Logging options."""
+
+    def __post_init__(self) -> None:
+        if self.num_envs < 1 or self.total_timesteps < 1 or self.history < 1:
+            raise ConfigError("num_envs, total_timesteps and history must be >= 1")
+        if self.checkpoint_every < 1 or self.keep_checkpoints < 1:
+            raise ConfigError("checkpoint_every and keep_checkpoints must be >= 1")
+        batch = self.num_envs * self.ppo.n_steps
+        if batch % self.ppo.minibatch_size:
+            raise ConfigError(
+                f"num_envs * ppo.n_steps ({batch}) must be a multiple of "
+                f"ppo.minibatch_size ({self.ppo.minibatch_size})"
+            )

@@ -1,0 +1,374 @@
+"""A lean PPO made of importable phases: :func:`collect`, :func:`compute_gae`, :func:`update`.
+
+The clipped surrogate objective is the paper's Eq. 1,
+
+.. math::
+    L^{CLIP}(\\theta) = \\mathbb{E}_t\\left[\\min\\left(r_t(\\theta) A_t,
+    \\operatorname{clip}(r_t(\\theta), 1 - \\epsilon, 1 + \\epsilon) A_t\\right)\\right],
+    \\quad r_t = \\pi_\\theta(a_t | s_t) / \\pi_{\\theta_{old}}(a_t | s_t),
+
+with :math:`\\epsilon = 0.1`; the loss minimised is
+``-L^CLIP + vf_coef * mean((V - R)^2) - ent_coef * mean(entropy)``, as
+Stable-Baselines3 writes it (tests/rl/test_vs_sb3.py checks both agree).
+
+The policy is a diagonal Gaussian around the model's bounded mean
+(``out.mean`` [B, 2]) with state-independent ``model.log_std`` [2]; sampled
+actions are stored unclipped and clipped to the action bounds before the env
+step. The model follows the ``drlth.models`` contract: ``encode(fpv, bev)``
+-> (fr, fl) [N, F] and ``forward_features(fr_seq, fl_seq, velocity, goal)``
+with sequences [B, T, F].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from drlth.history import FrameHistory
+from drlth.rl.config import PPOConfig
+from drlth.rl.guards import TrainingError, check_finite_obs
+from drlth.rl.storage import FrameRolloutStorage, compute_gae
+from drlth.rl.vecinfo import REWARD_TERMS, final_info_value, final_obs_rows, step_terms
+
+__all__ = [
+    "ACTION_HIGH",
+    "ACTION_LOW",
+    "RolloutState",
+    "collect",
+    "compute_gae",
+    "evaluate_batch",
+    "gaussian_logp_entropy",
+    "ppo_loss",
+    "update",
+]
+
+#: Action bounds (v [m/s], w [rad/s]).
+ACTION_LOW = np.array([0.0, -1.0], np.float32)
+ACTION_HIGH = np.array([2.0, 1.0], np.float32)
+_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+def gaussian_logp_entropy(
+    mean: torch.Tensor, log_std: torch.Tensor, actions: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Log-probability [B] and entropy [B] of a diagonal Gaussian (summed over the 2 dims)."""
+    log_std = log_std.expand_as(mean)
+    z = (actions - mean) * torch.exp(-log_std)
+    logp = (-0.5 * z * z - log_std - _LOG_SQRT_2PI).sum(-1)
+    entropy = (0.5 + _LOG_SQRT_2PI + log_std).sum(-1)
+    return logp, entropy
+
+
+@dataclass
+class LossStats:
+    """Scalars of one minibatch (Python floats)."""
+
+    policy_loss: float
+    value_loss: float
+    entropy: float
+    approx_kl: float
+    clip_fraction: float
+    loss: float
+
+
+def ppo_loss(
+    mean: torch.Tensor,
+    value: torch.Tensor,
+    log_std: torch.Tensor,
+    actions: torch.Tensor,
+    old_logp: torch.Tensor,
+    advantages: torch.Tensor,
+    returns: torch.Tensor,
+    cfg: PPOConfig,
+) -> tuple[torch.Tensor, LossStats]:
+    """The PPO loss of one minibatch (Eq. 1 + value and entropy terms).
+
+    :param mean: [B, 2] policy mean; ``value`` [B]; ``log_std`` [2];
+        ``actions`` [B, 2]; ``old_logp``, ``advantages``, ``returns`` [B].
+    :returns: (scalar loss to minimise, :class:`LossStats`).
+    """
+    logp, entropy = gaussian_logp_entropy(mean, log_std, actions)
+    adv = advantages
+    if cfg.normalize_advantage and adv.numel() > 1:
+        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    log_ratio = logp - old_logp
+    ratio = torch.exp(log_ratio)
+    surrogate = torch.min(
+        adv * ratio, adv * torch.clamp(ratio, 1 - cfg.clip_range, 1 + cfg.clip_range)
+    )
+    policy_loss = -surrogate.mean()
+    value_loss = torch.mean((returns - value) ** 2)
+    entropy_mean = entropy.mean()
+    loss = policy_loss - cfg.ent_coef * entropy_mean + cfg.vf_coef * value_loss
+    with torch.no_grad():
+        approx_kl = torch.mean((ratio - 1) - log_ratio).item()
+        clip_fraction = torch.mean((torch.abs(ratio - 1) > cfg.clip_range).float()).item()
+    stats = LossStats(
+        policy_loss=policy_loss.item(),
+        value_loss=value_loss.item(),
+        entropy=entropy_mean.item(),
+        approx_kl=approx_kl,
+        clip_fraction=clip_fraction,
+        loss=loss.item(),
+    )
+    return loss, stats
+
+
+def evaluate_batch(model: torch.nn.Module, batch: dict[str, np.ndarray]):
+    """Forward a frame-aware minibatch (see ``FrameRolloutStorage.chunk_batch``).
+
+    Each distinct frame is encoded once; windows are gathered by index.
+
+    :returns: the model output (``.mean`` [B, 2], ``.value`` [B]).
+    """
+    fr, fl = model.encode(torch.from_numpy(batch["fpv"]), torch.from_numpy(batch["bev"]))
+    win = torch.from_numpy(batch["window"])  # [B, T]
+    fr_seq = fr[win]  # [B, T, F]
+    fl_seq = fl[win]  # [B, T, F]
+    return model.forward_features(
+        fr_seq, fl_seq, torch.from_numpy(batch["velocity"]), torch.from_numpy(batch["goal"])
+    )
+
+
+def minibatch_loss(
+    model: torch.nn.Module, batch: dict[str, np.ndarray], cfg: PPOConfig
+) -> tuple[torch.Tensor, LossStats]:
+    """Loss of a frame-aware minibatch."""
+    out = evaluate_batch(model, batch)
+    return ppo_loss(
+        out.mean,
+        out.value,
+        model.log_std,
+        torch.from_numpy(batch["actions"]),
+        torch.from_numpy(batch["logp"]),
+        torch.from_numpy(batch["advantages"]),
+        torch.from_numpy(batch["returns"]),
+        cfg,
+    )
+
+
+def update(
+    model: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    storage: FrameRolloutStorage,
+    cfg: PPOConfig,
+    rng: np.random.Generator,
+) -> dict[str, float]:
+    """The PPO update over one rollout: ``n_epochs`` passes of shuffled chunk minibatches.
+
+    Minibatch order is drawn from ``rng``. An optional target-KL stop (SB3's
+    rule: approx. KL > 1.5 * target_kl, checked before the step) ends the update.
+
+    :raises TrainingError: on a non-finite loss or gradient (nothing is applied).
+    :returns: mean losses, approx. KL, entropy, clip fraction, explained variance,
+        grad norm and the number of gradient steps.
+    """
+    model.train()
+    chunks = storage.chunks(cfg.chunk_len)
+    per_mb = cfg.minibatch_size // cfg.chunk_len
+    params = [p for p in model.parameters() if p.requires_grad]
+    hist: dict[str, list[float]] = {}
+    stop = False
+    steps = 0
+    for _epoch in range(cfg.n_epochs):
+        order = rng.permutation(len(chunks))
+        for s in range(0, len(order), per_mb):
+            batch = storage.chunk_batch(chunks[order[s : s + per_mb]], cfg.chunk_len)
+            loss, st = minibatch_loss(model, batch, cfg)
+            if not math.isfinite(st.loss):
+                raise TrainingError(
+                    f"the PPO loss is not finite ({st.loss}; policy {st.policy_loss}, value "
+                    f"{st.value_loss}); stopping without writing a checkpoint"
+                )
+            if cfg.target_kl is not None and st.approx_kl > 1.5 * cfg.target_kl:
+                stop = True
+                break
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
+            if not torch.isfinite(grad_norm):
+                raise TrainingError(
+                    f"the gradient norm is not finite ({grad_norm.item()}); stopping without "
+                    "applying it or writing a checkpoint"
+                )
+            optimizer.step()
+            steps += 1
+            for k, v in vars(st).items():
+                hist.setdefault(k, []).append(v)
+            hist.setdefault("grad_norm", []).append(float(grad_norm))
+        if stop:
+            break
+    out = {k: float(np.mean(v)) for k, v in hist.items()}
+    out["gradient_steps"] = float(steps)
+    out["kl_stopped"] = float(stop)
+    y, yhat = storage.returns.ravel(), storage.values.ravel()
+    var_y = float(np.var(y))
+    out["explained_variance"] = (
+        float("nan") if var_y == 0 else 1.0 - float(np.var(y - yhat)) / var_y
+    )
+    return out
+
+
+@dataclass
+class RolloutState:
+    """What carries over between rollouts: current obs, episode ages, embedding windows.
+
+    :attr:`fr_hist` / :attr:`fl_hist` hold the FPV / BEV embeddings [E, T, F] of
+    the frames before the current observation was pushed (incremental encoding).
+    """
+
+    obs: dict[str, np.ndarray]  # current observation, fpv [E, T', 84, 84] ...
+    age: np.ndarray  # int64 [E], age of the current obs's frame
+    fr_hist: FrameHistory
+    fl_hist: FrameHistory
+    ep_return: np.ndarray  # float64 [E]
+    ep_length: np.ndarray  # int64 [E]
+    ep_terms: dict[str, np.ndarray] = field(default_factory=dict)  # float64 [E] per term
+
+    @classmethod
+    def start(cls, obs: dict[str, np.ndarray], history: int) -> RolloutState:
+        """State right after ``env.reset``."""
+        E = obs["velocity"].shape[0]
+        check_finite_obs(obs)
+        return cls(
+            obs=obs,
+            age=np.zeros(E, np.int64),
+            fr_hist=FrameHistory(history),
+            fl_hist=FrameHistory(history),
+            ep_return=np.zeros(E),
+            ep_length=np.zeros(E, np.int64),
+            ep_terms={k: np.zeros(E) for k in REWARD_TERMS},
+        )
+
+
+@dataclass
+class Episode:
+    """One finished episode."""
+
+    ret: float
+    length: int
+    success: bool
+    outcome: str
+    terms: dict[str, float]
+
+
+def _encode_newest(model, obs: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
+    return model.encode(
+        torch.from_numpy(np.ascontiguousarray(obs["fpv"][:, -1])),
+        torch.from_numpy(np.ascontiguousarray(obs["bev"][:, -1])),
+    )
+
+
+@torch.no_grad()
+def collect(
+    env,
+    model: torch.nn.Module,
+    storage: FrameRolloutStorage,
+    state: RolloutState,
+    gamma: float,
+    generator: torch.Generator,
+) -> tuple[np.ndarray, list[Episode]]:
+    """Fill ``storage`` with one rollout, encoding only the newest frame per step.
+
+    On time-limit truncation the value of ``info["final_obs"]`` is bootstrapped
+    into the reward (``r += gamma * V(s_final)``), as SB3 does.
+
+    :param env: a VectorEnv with same-step autoreset.
+    :param generator: torch RNG of the action noise.
+    :returns: (last_value [E] for GAE, finished episodes).
+    :raises SensorDataError: on a non-finite observation.
+    """
+    model.eval()
+    E = storage.num_envs
+    episodes: list[Episode] = []
+    std = torch.exp(model.log_std)
+    for t in range(storage.n_steps):
+        obs = state.obs
+        storage.put_obs(t, obs, state.age)
+        fr, fl = _encode_newest(model, obs)
+        new_ep = state.age == 0
+        fr_seq = state.fr_hist.push(fr, new_ep)  # [E, T, F]
+        fl_seq = state.fl_hist.push(fl, new_ep)
+        out = model.forward_features(
+            fr_seq, fl_seq, torch.from_numpy(obs["velocity"]), torch.from_numpy(obs["goal"])
+        )
+        noise = torch.randn(out.mean.shape, generator=generator, dtype=out.mean.dtype)
+        action = out.mean + std * noise
+        logp, _ = gaussian_logp_entropy(out.mean, model.log_std, action)
+        action_np = action.numpy().astype(np.float32)
+        next_obs, reward, terminated, truncated, info = env.step(
+            np.clip(action_np, ACTION_LOW, ACTION_HIGH)
+        )
+        check_finite_obs(next_obs)
+        terminated = np.asarray(terminated, bool)
+        truncated = np.asarray(truncated, bool)
+        done = terminated | truncated
+        reward = np.asarray(reward, np.float64)
+        if not np.all(np.isfinite(reward)):
+            raise TrainingError(f"the env returned a non-finite reward at step {t}: {reward}")
+        boot = reward.copy()
+        trunc_rows = np.flatnonzero(truncated & ~terminated)
+        if trunc_rows.size:
+            fo = final_obs_rows(info, trunc_rows)
+            check_finite_obs(fo)
+            ffr, ffl = _encode_newest(model, fo)
+            v_final = model.forward_features(
+                state.fr_hist.peek(ffr, trunc_rows),
+                state.fl_hist.peek(ffl, trunc_rows),
+                torch.from_numpy(np.asarray(fo["velocity"], np.float32)),
+                torch.from_numpy(np.asarray(fo["goal"], np.float32)),
+            ).value
+            boot[trunc_rows] += gamma * v_final.numpy()
+        storage.put_step(t, action_np, logp.numpy(), out.value.numpy(), boot, done)
+
+        # episode bookkeeping (undiscounted return of the env's own reward)
+        state.ep_return += reward
+        state.ep_length += 1
+        for k, v in step_terms(info, done, E).items():
+            state.ep_terms.setdefault(k, np.zeros(E))
+            state.ep_terms[k] += v
+        rows = np.flatnonzero(done)
+        if rows.size:
+            succ = final_info_value(info, "is_success", rows, False).astype(bool)
+            outcome = final_info_value(info, "outcome", rows, "")
+            for i, r in enumerate(rows):
+                episodes.append(
+                    Episode(
+                        ret=float(state.ep_return[r]),
+                        length=int(state.ep_length[r]),
+                        success=bool(succ[i]),
+                        outcome=str(outcome[i]),
+                        terms={k: float(v[r]) for k, v in state.ep_terms.items()},
+                    )
+                )
+            state.ep_return[rows] = 0.0
+            state.ep_length[rows] = 0
+            for v in state.ep_terms.values():
+                v[rows] = 0.0
+        state.age = np.where(done, 0, state.age + 1)
+        state.obs = next_obs
+
+    # value of the observation after the rollout (not pushed: the next rollout pushes it)
+    obs = state.obs
+    fr, fl = _encode_newest(model, obs)
+    rows = np.arange(E)
+    new_ep = state.age == 0
+    fr_seq = state.fr_hist.peek(fr, rows)
+    fl_seq = state.fl_hist.peek(fl, rows)
+    if new_ep.any():
+        fr_seq[new_ep] = fr[new_ep].unsqueeze(1).expand_as(fr_seq[new_ep])
+        fl_seq[new_ep] = fl[new_ep].unsqueeze(1).expand_as(fl_seq[new_ep])
+    last_value = model.forward_features(
+        fr_seq, fl_seq, torch.from_numpy(obs["velocity"]), torch.from_numpy(obs["goal"])
+    ).value.numpy()
+    return last_value, episodes
+
+
+def advantages(storage: FrameRolloutStorage, last_value: np.ndarray, cfg: PPOConfig) -> None:
+    """Fill ``storage.advantages`` and ``storage.returns`` by GAE."""
+    storage.advantages[:], storage.returns[:] = compute_gae(
+        storage.rewards, storage.values, storage.dones, last_value, cfg.gamma, cfg.gae_lambda
+    )

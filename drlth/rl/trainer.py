@@ -1,0 +1,354 @@
+"""A training run: PPO phases + curriculum + checkpoints + logs, resumable exactly.
+
+Run directory layout::
+
+    RUN/config.yaml        resolved TrainConfig
+    RUN/progress.csv       one row per update
+    RUN/tb/                TensorBoard events
+    RUN/checkpoints/       update_XXXXXXXX/ checkpoints and the ``latest`` pointer
+
+Exact resume: a checkpoint is written between rollouts and holds everything the
+next update depends on: weights, Adam moments, the numpy (minibatch order) and
+torch (action noise) generator states, the current observations, episode ages,
+the embedding windows of the incremental encoder, the storage's carried-over
+frames, the episode accumulators, the curriculum state, and the environment's
+own state when the env offers ``get_state() / set_state(state)`` (a nested dict
+of numpy arrays and JSON values). Without those two env methods a resumed run
+starts fresh episodes from a seed derived from the update count (the learner is
+still restored exactly) and a warning says so.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+import drlth
+from drlth.config import dump_yaml, load_dataclass, to_dict
+from drlth.errors import CheckpointError, ConfigError
+from drlth.rl.checkpoint import (
+    find_latest,
+    join_arrays,
+    load_checkpoint,
+    optimizer_from_flat,
+    save_checkpoint,
+    split_arrays,
+)
+from drlth.rl.config import TrainConfig
+from drlth.rl.curriculum import Curriculum
+from drlth.rl.logger import RunLogger
+from drlth.rl.ppo import Episode, RolloutState, advantages, collect, update
+from drlth.rl.storage import FrameRolloutStorage
+from drlth.rl.vecinfo import REWARD_TERMS
+
+EnvFactory = Callable[..., Any]
+ModelFactory = Callable[[dict], torch.nn.Module]
+
+
+def default_env_factory(env_id: str, num_envs: int, seed: int, history: int, **kwargs):
+    """``drlth.envs.make_vec`` (imported lazily)."""
+    from drlth.envs import make_vec
+
+    return make_vec(env_id, num_envs=num_envs, seed=seed, history=history, **kwargs)
+
+
+def default_model_factory(model_cfg: dict) -> torch.nn.Module:
+    """``drlth.models.build_model`` of the strictly loaded ``ModelConfig``."""
+    from drlth.models import ModelConfig, build_model
+
+    return build_model(load_dataclass(ModelConfig, model_cfg, "model"))
+
+
+def _stage_seed(seed: int, stage: int, restart: int = 0) -> int:
+    return int(seed + 1_000_003 * stage + 7919 * restart)
+
+
+class Trainer:
+    """Owns one run. Use :meth:`create` for a new run, :meth:`resume` to continue one.
+
+    :param cfg: the run's config.
+    :param run_dir: the run's directory.
+    :param env_factory: ``(env_id, num_envs, seed, history, **env_kwargs) -> VectorEnv``.
+    :param model_factory: ``(cfg.model) -> model`` following the drlth.models contract.
+    """
+
+    def __init__(
+        self,
+        cfg: TrainConfig,
+        run_dir: str | Path,
+        env_factory: EnvFactory | None = None,
+        model_factory: ModelFactory | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self.run_dir = Path(run_dir)
+        self.env_factory = env_factory or default_env_factory
+        if cfg.torch_threads:
+            torch.set_num_threads(cfg.torch_threads)
+        with torch.random.fork_rng():
+            torch.manual_seed(cfg.seed)
+            self.model = (model_factory or default_model_factory)(dict(cfg.model))
+        self.optimizer = torch.optim.Adam(
+            self.model.parameters(), lr=cfg.ppo.learning_rate, eps=1e-5
+        )
+        self.rng = np.random.default_rng(cfg.seed)
+        self.torch_gen = torch.Generator().manual_seed(cfg.seed)
+        self.curriculum = Curriculum(cfg.curriculum)
+        self.global_step = 0
+        self.updates = 0
+        self.episodes = 0
+        self.env = None
+        self.state: RolloutState | None = None
+        self.storage: FrameRolloutStorage | None = None
+        self.logger: RunLogger | None = None
+
+    # ------------------------------------------------------------ lifecycle
+    @classmethod
+    def create(cls, cfg: TrainConfig, run_dir: str | Path, **factories) -> Trainer:
+        """Start a new run in ``run_dir`` (which must not hold a run yet)."""
+        run_dir = Path(run_dir)
+        if (run_dir / "checkpoints").exists():
+            raise ConfigError(f"{run_dir} already holds a run; use --resume {run_dir}")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        dump_yaml(cfg, run_dir / "config.yaml")
+        tr = cls(cfg, run_dir, **factories)
+        tr._open_stage(reset_seed=_stage_seed(cfg.seed, 0))
+        tr.logger = RunLogger(run_dir, cfg.log.csv, cfg.log.tensorboard)
+        return tr
+
+    @classmethod
+    def resume(cls, run_dir: str | Path, cfg: TrainConfig | None = None, **factories) -> Trainer:
+        """Continue the run in ``run_dir`` from its newest intact checkpoint.
+
+        :param cfg: optional config; it must equal the run's except for
+            ``total_timesteps`` (which may be raised to train longer).
+        :raises CheckpointError: when no usable checkpoint exists.
+        """
+        run_dir = Path(run_dir)
+        ckpt = load_checkpoint(find_latest(run_dir / "checkpoints"))
+        saved = load_dataclass(TrainConfig, ckpt.state["config"], "checkpoint config")
+        if cfg is not None:
+            a, b = to_dict(saved), to_dict(cfg)
+            diff = sorted(k for k in a if a[k] != b[k] and k != "total_timesteps")
+            if diff:
+                raise ConfigError(
+                    f"the config differs from run {run_dir} in {', '.join(diff)}; resume with "
+                    "the run's own config (only total_timesteps may change)"
+                )
+            saved = cfg
+        tr = cls(saved, run_dir, **factories)
+        tr._restore(ckpt)
+        tr.logger = RunLogger(run_dir, saved.log.csv, saved.log.tensorboard)
+        tr.logger.truncate_after(tr.updates)
+        return tr
+
+    def close(self) -> None:
+        """Close the env and the logs."""
+        if self.env is not None:
+            self.env.close()
+            self.env = None
+        if self.logger is not None:
+            self.logger.close()
+
+    def _make_env(self, seed: int):
+        c = self.cfg
+        return self.env_factory(
+            self.curriculum.env_id, c.num_envs, seed, history=1, **dict(c.env_kwargs)
+        )
+
+    def _open_stage(self, reset_seed: int) -> None:
+        if self.env is not None:
+            self.env.close()
+        self.env = self._make_env(reset_seed)
+        obs, _info = self.env.reset(seed=reset_seed)
+        self.state = RolloutState.start(obs, self.cfg.history)
+        fpv_shape = obs["fpv"].shape[2:]
+        bev_shape = obs["bev"].shape[2:]
+        self.storage = FrameRolloutStorage(
+            self.cfg.num_envs, self.cfg.ppo.n_steps, self.cfg.history, fpv_shape, bev_shape
+        )
+
+    # ------------------------------------------------------------ one update
+    def train_update(self) -> dict[str, Any]:
+        """Collect one rollout, compute advantages, update, advance the curriculum.
+
+        :returns: the logged row.
+        """
+        c = self.cfg
+        t0 = time.perf_counter()
+        last_value, episodes = collect(
+            self.env, self.model, self.storage, self.state, c.ppo.gamma, self.torch_gen
+        )
+        advantages(self.storage, last_value, c.ppo)
+        stats = update(self.model, self.optimizer, self.storage, c.ppo, self.rng)
+        self.storage.roll_prefix()
+        steps = c.num_envs * c.ppo.n_steps
+        elapsed = time.perf_counter() - t0
+        self.global_step += steps
+        self.updates += 1
+        self.episodes += len(episodes)
+        stage, env_id = self.curriculum.stage, self.curriculum.env_id
+        self.curriculum.record([e.success for e in episodes], steps)
+        row = self._row(episodes, stats, steps / elapsed, stage, env_id)
+        if self.curriculum.should_promote():
+            self.curriculum.promote()
+            self._open_stage(reset_seed=_stage_seed(c.seed, self.curriculum.stage))
+        if self.logger is not None:
+            self.logger.log(row)
+        return row
+
+    def _row(self, episodes: list[Episode], stats, sps: float, stage: int, env_id: str) -> dict:
+        nan = float("nan")
+        row: dict[str, Any] = {
+            "update": self.updates,
+            "global_step": self.global_step,
+            "stage": stage,
+            "env_id": env_id,
+            "episodes": len(episodes),
+            "return_mean": float(np.mean([e.ret for e in episodes])) if episodes else nan,
+            "length_mean": float(np.mean([e.length for e in episodes])) if episodes else nan,
+            "sr": float(np.mean([e.success for e in episodes])) if episodes else nan,
+            "rolling_sr": self.curriculum.rolling_sr(),
+            "steps_per_s": sps,
+        }
+        for k in REWARD_TERMS:
+            vals = [e.terms[k] for e in episodes if k in e.terms]
+            row[f"{k}_mean"] = float(np.mean(vals)) if vals else nan
+        row.update(stats)
+        return row
+
+    def train(self, max_updates: int | None = None) -> None:
+        """Train until ``total_timesteps`` (or ``max_updates`` more updates).
+
+        Checkpoints every ``checkpoint_every`` updates and at the end. A
+        non-finite observation, reward, loss or gradient raises before anything
+        is written.
+        """
+        c = self.cfg
+        bar = None
+        if c.log.progress_bar:
+            from tqdm import tqdm
+
+            bar = tqdm(
+                total=c.total_timesteps, initial=self.global_step, unit="step", dynamic_ncols=True
+            )
+        done = 0
+        try:
+            while self.global_step < c.total_timesteps and (
+                max_updates is None or done < max_updates
+            ):
+                row = self.train_update()
+                done += 1
+                if bar is not None:
+                    bar.update(c.num_envs * c.ppo.n_steps)
+                    bar.set_postfix(
+                        stage=row["stage"],
+                        ret=f"{row['return_mean']:.2f}",
+                        sr=f"{row['rolling_sr']:.2f}",
+                        sps=f"{row['steps_per_s']:.0f}",
+                    )
+                if self.updates % c.checkpoint_every == 0:
+                    self.save()
+            if self.updates % c.checkpoint_every != 0:
+                self.save()
+        finally:
+            if bar is not None:
+                bar.close()
+
+    # ------------------------------------------------------------ checkpoints
+    def save(self) -> Path:
+        """Write a checkpoint of the current state (between rollouts)."""
+        st = self.state
+        arrays: dict[str, np.ndarray] = {
+            f"obs/{k}": np.ascontiguousarray(v) for k, v in st.obs.items()
+        }
+        arrays["age"] = st.age
+        arrays["ep_return"] = st.ep_return
+        arrays["ep_length"] = st.ep_length
+        for k, v in st.ep_terms.items():
+            arrays[f"ep_terms/{k}"] = v
+        for name, h in (("fr_hist", st.fr_hist), ("fl_hist", st.fl_hist)):
+            if h.window is not None:
+                arrays[name] = h.window.detach().cpu().numpy()
+        P = self.storage.prefix
+        arrays["prefix_fpv"] = self.storage.fpv[:, :P]
+        arrays["prefix_bev"] = self.storage.bev[:, :P]
+        arrays["torch_rng"] = self.torch_gen.get_state().numpy()
+        env_state = None
+        if hasattr(self.env, "get_state"):
+            env_state = split_arrays(self.env.get_state(), arrays, "env")
+        state = {
+            "drlth_version": drlth.__version__,
+            "torch_version": torch.__version__,
+            "numpy_version": np.__version__,
+            "config": to_dict(self.cfg),
+            "global_step": self.global_step,
+            "updates": self.updates,
+            "episodes": self.episodes,
+            "curriculum": self.curriculum.state_dict(),
+            "numpy_rng": self.rng.bit_generator.state,
+            "env_state": env_state,
+            "hist_dtype": str(st.fr_hist.window.dtype) if st.fr_hist.window is not None else None,
+        }
+        return save_checkpoint(
+            self.run_dir / "checkpoints",
+            f"update_{self.updates:08d}",
+            self.model.state_dict(),
+            self.optimizer.state_dict(),
+            arrays,
+            state,
+            keep=self.cfg.keep_checkpoints,
+        )
+
+    def _restore(self, ckpt) -> None:
+        s, a = ckpt.state, ckpt.arrays
+        try:
+            self.model.load_state_dict(ckpt.model)
+            self.optimizer.load_state_dict(optimizer_from_flat(ckpt.optimizer, s["optimizer"]))
+            self.rng.bit_generator.state = s["numpy_rng"]
+            self.torch_gen.set_state(torch.from_numpy(a["torch_rng"].copy()))
+            self.curriculum.load_state_dict(s["curriculum"])
+            self.global_step = int(s["global_step"])
+            self.updates = int(s["updates"])
+            self.episodes = int(s["episodes"])
+        except (KeyError, RuntimeError, ValueError, TypeError) as exc:
+            raise CheckpointError(f"checkpoint {ckpt.path} does not fit this run: {exc}") from None
+        stage = self.curriculum.stage
+        if s.get("env_state") is not None:
+            self.env = self._make_env(_stage_seed(self.cfg.seed, stage))
+            self.env.reset(seed=_stage_seed(self.cfg.seed, stage))
+            if not hasattr(self.env, "set_state"):
+                raise CheckpointError(
+                    "the checkpoint holds an env state but the env cannot load it"
+                )
+            self.env.set_state(join_arrays(s["env_state"], a))
+            obs = {k[4:]: a[k].copy() for k in a if k.startswith("obs/")}
+            st = RolloutState.start(obs, self.cfg.history)
+            st.age = a["age"].copy()
+            st.ep_return = a["ep_return"].copy()
+            st.ep_length = a["ep_length"].copy()
+            st.ep_terms = {k[9:]: a[k].copy() for k in a if k.startswith("ep_terms/")}
+            for name, h in (("fr_hist", st.fr_hist), ("fl_hist", st.fl_hist)):
+                if name in a:
+                    h.window = torch.from_numpy(a[name].copy())
+            self.state = st
+            self.storage = FrameRolloutStorage(
+                self.cfg.num_envs,
+                self.cfg.ppo.n_steps,
+                self.cfg.history,
+                obs["fpv"].shape[2:],
+                obs["bev"].shape[2:],
+            )
+            self.storage.set_prefix(a["prefix_fpv"], a["prefix_bev"])
+        else:
+            warnings.warn(
+                "the env has no get_state/set_state: the resumed run starts new episodes "
+                "(the learner state is restored exactly)",
+                stacklevel=2,
+            )
+            self._open_stage(reset_seed=_stage_seed(self.cfg.seed, stage, restart=self.updates))

@@ -1,0 +1,246 @@
+"""Numba kernels of the world step that are not crowd, traffic or sensor models.
+
+Robot kinematics and collision, pedestrian integration against static
+geometry, pedestrian goal changes, and packing of the world into the disc /
+box primitives the sensors and the traffic models see. All batched over E.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from drlth.sim.geometry import (
+    HIT_CYCLIST,
+    HIT_OFFROAD,
+    HIT_PEDESTRIAN,
+    HIT_STATIC,
+    HIT_VEHICLE,
+    NO_COLLISION,
+    box_box_overlap,
+    box_off_grid,
+    disc_allowed,
+    disc_box_distance,
+    point_allowed,
+)
+from drlth.sim.rng import uniform
+
+
+@njit(cache=True)
+def unicycle_step(x: float, y: float, yaw: float, v: float, w: float, dt: float):
+    """Exact unicycle integration over ``dt`` with constant (v, w). Returns (x, y, yaw)."""
+    if abs(w) < 1e-9:
+        return x + v * dt * math.cos(yaw), y + v * dt * math.sin(yaw), yaw
+    ny = yaw + w * dt
+    r = v / w
+    return x + r * (math.sin(ny) - math.sin(yaw)), y - r * (math.cos(ny) - math.cos(yaw)), ny
+
+
+@njit(cache=True)
+def wrap_angle(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def robot_collision(
+    pose: np.ndarray,  # [3] x, y, yaw
+    hl: float,
+    hw: float,
+    ped_pos: np.ndarray,  # [Mp, 2]
+    ped_radius: np.ndarray,  # [Mp]
+    ped_active: np.ndarray,  # [Mp]
+    cyc_pos: np.ndarray,  # [Mc, 2]
+    cyc_radius: np.ndarray,  # [Mc]
+    cyc_active: np.ndarray,  # [Mc]
+    veh_pos: np.ndarray,  # [Mv, 2] box centres
+    veh_yaw: np.ndarray,  # [Mv]
+    veh_length: np.ndarray,  # [Mv]
+    veh_width: np.ndarray,  # [Mv]
+    veh_active: np.ndarray,  # [Mv]
+    static_box: np.ndarray,  # [Ms, 5] cx, cy, yaw, hl, hw
+    static_active: np.ndarray,  # [Ms]
+    drivable: np.ndarray,  # [Y, X] uint8
+    ox: float,
+    oy: float,
+    res: float,
+):
+    """Collision class of the robot box at ``pose`` and the surface distance to the nearest pedestrian.
+
+    Precedence when several overlap: pedestrian, cyclist, vehicle, static, off-road.
+    Returns ``(class_code, min_ped_dist)``; min_ped_dist is inf without pedestrians.
+    """
+    x, y, yaw = pose[0], pose[1], pose[2]
+    hit = NO_COLLISION
+    dmin = np.inf
+    for i in range(ped_pos.shape[0]):
+        if not ped_active[i]:
+            continue
+        d = disc_box_distance(ped_pos[i, 0], ped_pos[i, 1], ped_radius[i], x, y, yaw, hl, hw)
+        if d < dmin:
+            dmin = d
+        if d < 0.0 and hit == NO_COLLISION:
+            hit = HIT_PEDESTRIAN
+    if hit != NO_COLLISION:
+        return hit, dmin
+    for i in range(cyc_pos.shape[0]):
+        if cyc_active[i]:
+            if (
+                disc_box_distance(cyc_pos[i, 0], cyc_pos[i, 1], cyc_radius[i], x, y, yaw, hl, hw)
+                < 0
+            ):
+                return HIT_CYCLIST, dmin
+    for i in range(veh_pos.shape[0]):
+        if veh_active[i] and box_box_overlap(
+            x,
+            y,
+            yaw,
+            hl,
+            hw,
+            veh_pos[i, 0],
+            veh_pos[i, 1],
+            veh_yaw[i],
+            0.5 * veh_length[i],
+            0.5 * veh_width[i],
+        ):
+            return HIT_VEHICLE, dmin
+    for i in range(static_box.shape[0]):
+        if static_active[i] and box_box_overlap(
+            x,
+            y,
+            yaw,
+            hl,
+            hw,
+            static_box[i, 0],
+            static_box[i, 1],
+            static_box[i, 2],
+            static_box[i, 3],
+            static_box[i, 4],
+        ):
+            return HIT_STATIC, dmin
+    if box_off_grid(x, y, yaw, hl, hw, drivable, ox, oy, res, res):
+        return HIT_OFFROAD, dmin
+    return NO_COLLISION, dmin
+
+
+@njit(cache=True)
+def integrate_pedestrians(
+    ped_pos: np.ndarray,  # [E, Mp, 2] in/out
+    ped_vel: np.ndarray,  # [E, Mp, 2] in/out
+    ped_radius: np.ndarray,  # [E, Mp]
+    ped_active: np.ndarray,  # [E, Mp]
+    blocked: np.ndarray,  # [E, Mp] out: the move was refused this sub-step
+    static_box: np.ndarray,  # [E, Ms, 5]
+    static_active: np.ndarray,  # [E, Ms]
+    walkable: np.ndarray,  # [Y, X] uint8
+    ox: float,
+    oy: float,
+    res: float,
+    dt: float,
+) -> None:
+    """p += v dt for every pedestrian, refusing moves into static geometry.
+
+    A move whose end lies off the walkable area or inside a static obstacle is
+    refused: the pedestrian stays and its velocity is zeroed (``blocked`` set),
+    so no pedestrian ever ends inside static geometry.
+    """
+    E, M = ped_active.shape
+    for e in range(E):
+        for i in range(M):
+            if not ped_active[e, i]:
+                continue
+            nx = ped_pos[e, i, 0] + ped_vel[e, i, 0] * dt
+            ny = ped_pos[e, i, 1] + ped_vel[e, i, 1] * dt
+            r = ped_radius[e, i]
+            ok = disc_allowed(nx, ny, r, walkable, ox, oy, res)
+            if ok:
+                for j in range(static_box.shape[1]):
+                    if static_active[e, j]:
+                        b = static_box[e, j]
+                        if disc_box_distance(nx, ny, r, b[0], b[1], b[2], b[3], b[4]) < 0.0:
+                            ok = False
+                            break
+            if ok:
+                ped_pos[e, i, 0] = nx
+                ped_pos[e, i, 1] = ny
+            else:
+                ped_vel[e, i, 0] = 0.0
+                ped_vel[e, i, 1] = 0.0
+                blocked[e, i] = True
+
+
+@njit(cache=True)
+def update_pedestrian_goals(
+    ped_pos: np.ndarray,  # [E, Mp, 2]
+    ped_goal: np.ndarray,  # [E, Mp, 2] in/out
+    ped_home: np.ndarray,  # [E, Mp, 2]
+    ped_wander: np.ndarray,  # [E, Mp] radius of the goal disc around home [m]
+    ped_active: np.ndarray,
+    ped_standing: np.ndarray,
+    blocked: np.ndarray,  # [E, Mp] a move was refused: pick a new goal
+    goal_count: np.ndarray,  # [E, Mp] int64 in/out, counter for the hash RNG
+    seeds: np.ndarray,  # [E] uint64
+    walkable: np.ndarray,
+    ox: float,
+    oy: float,
+    res: float,
+    reach: float,
+) -> None:
+    """Give a new goal to pedestrians that reached theirs (within ``reach``) or were blocked.
+
+    New goals are uniform in the disc of radius ``ped_wander`` around the home
+    point, on walkable ground (up to 16 tries, else home).
+    """
+    E, M = ped_active.shape
+    for e in range(E):
+        for i in range(M):
+            if not ped_active[e, i] or ped_standing[e, i]:
+                continue
+            dx = ped_goal[e, i, 0] - ped_pos[e, i, 0]
+            dy = ped_goal[e, i, 1] - ped_pos[e, i, 1]
+            if dx * dx + dy * dy > reach * reach and not blocked[e, i]:
+                continue
+            gx = ped_home[e, i, 0]
+            gy = ped_home[e, i, 1]
+            for _ in range(16):
+                goal_count[e, i] += 1
+                rr = ped_wander[e, i] * math.sqrt(uniform(seeds[e], i, goal_count[e, i], 0))
+                aa = 2.0 * math.pi * uniform(seeds[e], i, goal_count[e, i], 1)
+                cx = ped_home[e, i, 0] + rr * math.cos(aa)
+                cy = ped_home[e, i, 1] + rr * math.sin(aa)
+                if point_allowed(cx, cy, walkable, ox, oy, res):
+                    gx = cx
+                    gy = cy
+                    break
+            ped_goal[e, i, 0] = gx
+            ped_goal[e, i, 1] = gy
+
+
+@njit(cache=True)
+def preferred_velocities(
+    ped_pos: np.ndarray,
+    ped_goal: np.ndarray,
+    ped_vpref: np.ndarray,
+    ped_active: np.ndarray,
+    ped_standing: np.ndarray,
+    out: np.ndarray,  # [E, Mp, 2]
+    slow_radius: float,
+) -> None:
+    """Preferred velocity toward the goal at the preferred speed, slowing inside ``slow_radius``."""
+    E, M = ped_active.shape
+    for e in range(E):
+        for i in range(M):
+            out[e, i, 0] = 0.0
+            out[e, i, 1] = 0.0
+            if not ped_active[e, i] or ped_standing[e, i]:
+                continue
+            dx = ped_goal[e, i, 0] - ped_pos[e, i, 0]
+            dy = ped_goal[e, i, 1] - ped_pos[e, i, 1]
+            d = math.sqrt(dx * dx + dy * dy)
+            if d < 1e-6:
+                continue
+            speed = ped_vpref[e, i] * min(1.0, d / slow_radius)
+            out[e, i, 0] = dx / d * speed
+            out[e, i, 1] = dy / d * speed

@@ -1,0 +1,239 @@
+"""Scenarios: Table I's tasks, the curriculum stages and the density sweep.
+
+A :class:`ScenarioConfig` says what to spawn; :func:`sample_route` and
+:func:`sample_pedestrians` place the robot's route and the crowd on a
+:class:`~drlth.maps.TownMap` from a seeded ``numpy.random.Generator``.
+Placement uses a bounded number of attempts and raises
+:class:`~drlth.errors.SpawnError` naming what did not fit, never loops forever.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from drlth.errors import ConfigError, SpawnError
+
+#: Table I of the paper: (pedestrians, cyclists, vehicles, mean route length [m]).
+TABLE_I: dict[tuple[str, int], tuple[int, int, int, float]] = {
+    ("Town02", 1): (5, 2, 5, 127.32),
+    ("Town02", 2): (46, 8, 12, 184.01),
+    ("Town01", 1): (6, 2, 5, 150.85),
+    ("Town01", 2): (60, 12, 18, 241.12),
+    ("Town03", 1): (12, 4, 9, 207.69),
+    ("Town03", 2): (75, 17, 23, 301.58),
+    ("Town07", 1): (5, 2, 5, 110.64),
+    ("Town07", 2): (38, 8, 10, 150.79),
+}
+TOWNS = ("Town01", "Town02", "Town03", "Town07")
+
+#: Normalised density levels of Tables III-IV and the segment of the sweep.
+DENSITY_LEVELS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5)
+DENSITY_SEGMENT_LENGTH_M = 30.0
+DENSITY_SEGMENT_WIDTH_M = 8.0
+DENSITY_MAX_PEDESTRIANS = 30  # 0.125 pedestrians / m^2 on 240 m^2
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """What one episode contains. Counts are exact; lengths in metres."""
+
+    town: str = "Town02"
+    pedestrians: int = 5
+    cyclists: int = 2
+    vehicles: int = 5
+    parked_cars: int = 4
+    """Static parked cars at the road side."""
+    barriers: int = 2
+    """Static barriers at road edges."""
+    route_length_m: float = 127.32
+    """Mean route length; each episode draws uniformly within +-route_spread."""
+    route_spread: float = 0.2
+    """Relative half-width of the route length distribution."""
+    subgoal_spacing_m: float = 10.0
+    """Distance between subgoals along the route [m]."""
+    ped_on_route_fraction: float = 0.7
+    """Share of pedestrians whose home is on the robot's route (road crowded where it drives)."""
+    ped_standing_fraction: float = 0.15
+    """Share of pedestrians that stand still."""
+    ped_ignore_robot_fraction: float = 0.1
+    """Share of pedestrians that do not avoid the robot."""
+    ped_wander_radius_m: float = 8.0
+    """Pedestrian goals are drawn within this radius of their home point."""
+    crowd_model: str = "orca"
+    """Crowd model name (``orca`` or ``social_force``)."""
+    density: float | None = None
+    """Normalised density of the sweep; when set, the episode is the 30 m x 8 m segment."""
+
+    def __post_init__(self) -> None:
+        for name in ("pedestrians", "cyclists", "vehicles", "parked_cars", "barriers"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 0:
+                raise ConfigError(f"scenario.{name} must be a non-negative integer, got {v!r}")
+        if self.pedestrians > 400 or self.vehicles > 100 or self.cyclists > 100:
+            raise ConfigError(
+                "scenario counts too large "
+                f"(pedestrians {self.pedestrians} <= 400, vehicles {self.vehicles} <= 100, "
+                f"cyclists {self.cyclists} <= 100)"
+            )
+        if not (self.route_length_m > 0 and math.isfinite(self.route_length_m)):
+            raise ConfigError(
+                f"scenario.route_length_m must be positive, got {self.route_length_m}"
+            )
+        if not 0 <= self.route_spread < 1:
+            raise ConfigError("scenario.route_spread must be in [0, 1)")
+        for name in ("ped_on_route_fraction", "ped_standing_fraction", "ped_ignore_robot_fraction"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise ConfigError(f"scenario.{name} must be in [0, 1], got {v}")
+        if self.subgoal_spacing_m <= 0:
+            raise ConfigError("scenario.subgoal_spacing_m must be positive")
+        if self.density is not None and not 0.0 <= self.density <= 1.0:
+            raise ConfigError(f"scenario.density must be in [0, 1], got {self.density}")
+
+
+def task_scenario(town: str, task: int, **overrides) -> ScenarioConfig:
+    """Table I's scenario for ``town`` and ``task`` (1 conventional, 2 crowded)."""
+    if town not in TOWNS:
+        raise ConfigError(
+            f"unknown town {town!r}; the tasks of Table I exist for {', '.join(TOWNS)}"
+        )
+    if task not in (1, 2):
+        raise ConfigError(f"unknown task {task!r}; Table I has tasks 1 and 2")
+    p, c, v, length = TABLE_I[(town, task)]
+    base = ScenarioConfig(
+        town=town,
+        pedestrians=p,
+        cyclists=c,
+        vehicles=v,
+        parked_cars=4 if task == 1 else 8,
+        barriers=2 if task == 1 else 4,
+        route_length_m=length,
+    )
+    return replace(base, **overrides)
+
+
+def curriculum_stage(stage: int, **overrides) -> ScenarioConfig:
+    """The paper's two curriculum stages on Town02: 1 conventional (Task 1), 2 crowded (Task 2)."""
+    if stage not in (1, 2):
+        raise ConfigError(f"unknown curriculum stage {stage!r}; stages are 1 and 2")
+    return task_scenario("Town02", stage, **overrides)
+
+
+def density_scenario(density: float, **overrides) -> ScenarioConfig:
+    """The density sweep: Town02 segment of 30 m x 8 m, round(density * 30) pedestrians."""
+    if not 0.0 <= density <= 1.0:
+        raise ConfigError(f"normalised density must be in [0, 1], got {density}")
+    n = int(round(density * DENSITY_MAX_PEDESTRIANS))
+    base = ScenarioConfig(
+        town="Town02",
+        pedestrians=n,
+        cyclists=0,
+        vehicles=0,
+        parked_cars=0,
+        barriers=0,
+        route_length_m=DENSITY_SEGMENT_LENGTH_M + 20.0,
+        route_spread=0.0,
+        ped_on_route_fraction=1.0,
+        density=density,
+    )
+    return replace(base, **overrides)
+
+
+# ----------------------------------------------------------------------------- routes
+
+
+@dataclass(frozen=True)
+class Route:
+    """A robot route along the lane graph.
+
+    :ivar lanes: lane indices in travel order.
+    :ivar points: [P, 2] world points every ~1 m from start to goal.
+    :ivar yaw: [P] travel direction at each point [rad].
+    :ivar subgoals: [G, 2] subgoals, the last one is the final goal.
+    :ivar length: route length [m].
+    """
+
+    lanes: tuple[int, ...]
+    points: np.ndarray
+    yaw: np.ndarray
+    subgoals: np.ndarray
+    length: float
+
+
+def _resample(xy: np.ndarray, step: float) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    n = max(2, int(math.floor(s[-1] / step)) + 1)
+    t = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(t, s, xy[:, 0]), np.interp(t, s, xy[:, 1])], axis=1)
+
+
+def route_from_lanes(
+    town, lanes: list[int], start_s: float, length: float, spacing: float
+) -> Route:
+    """Cut a route of ``length`` metres starting at ``start_s`` on ``lanes[0]``."""
+    pieces = []
+    for k in lanes:
+        a, b = int(town.lane_offsets[k]), int(town.lane_offsets[k + 1])
+        pts = np.asarray(town.lane_xy[a:b], np.float64)
+        if pieces and np.linalg.norm(pieces[-1][-1] - pts[0]) < 1e-6:
+            pts = pts[1:]
+        pieces.append(pts)
+    xy = np.concatenate(pieces)
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    keep = (s >= start_s - 1e-9) & (s <= start_s + length + 1e-9)
+    idx = np.nonzero(keep)[0]
+    t0, t1 = start_s, min(start_s + length, s[-1])
+    p0 = [np.interp(t0, s, xy[:, 0]), np.interp(t0, s, xy[:, 1])]
+    p1 = [np.interp(t1, s, xy[:, 0]), np.interp(t1, s, xy[:, 1])]
+    cut = np.concatenate([[p0], xy[idx], [p1]])
+    cut = cut[np.concatenate([[True], np.linalg.norm(np.diff(cut, axis=0), axis=1) > 1e-6])]
+    pts = _resample(cut, 1.0)
+    d = np.diff(pts, axis=0)
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    yaw = np.concatenate([yaw, yaw[-1:]])
+    total = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    n_sub = max(1, int(math.ceil(total / spacing - 1e-6)))
+    sg_s = np.minimum(np.arange(1, n_sub + 1) * spacing, total)
+    ps = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    subgoals = np.stack([np.interp(sg_s, ps, pts[:, 0]), np.interp(sg_s, ps, pts[:, 1])], axis=1)
+    return Route(tuple(int(k) for k in lanes), pts, yaw, subgoals, total)
+
+
+def sample_route(
+    town, rng: np.random.Generator, length: float, spacing: float, max_attempts: int = 200
+) -> Route:
+    """A random route of ``length`` metres along the lane graph, in travel direction.
+
+    Starts on a lane outside junctions, follows random successors.
+    :raises SpawnError: when no route of that length is found in ``max_attempts``.
+    """
+    n_lanes = len(town.lane_length)
+    starts = np.nonzero(~np.asarray(town.lane_in_junction) & (np.asarray(town.lane_length) > 5.0))[
+        0
+    ]
+    if len(starts) == 0:
+        raise SpawnError(f"map {town.name} has no lane outside junctions to start a route on")
+    for _ in range(max_attempts):
+        k = int(rng.choice(starts))
+        start_s = float(rng.uniform(0.0, max(0.0, float(town.lane_length[k]) - 5.0)))
+        lanes = [k]
+        acc = float(town.lane_length[k]) - start_s
+        ok = True
+        while acc < length:
+            a, b = int(town.succ_offsets[lanes[-1]]), int(town.succ_offsets[lanes[-1] + 1])
+            if b <= a or len(lanes) > 4 * n_lanes:
+                ok = False
+                break
+            nxt = int(town.succ[a + int(rng.integers(b - a))])
+            lanes.append(nxt)
+            acc += float(town.lane_length[nxt])
+        if ok:
+            return route_from_lanes(town, lanes, start_s, length, spacing)
+    raise SpawnError(
+        f"could not find a route of {length:.1f} m on {town.name} in {max_attempts} attempts"
+    )

@@ -1,0 +1,159 @@
+"""LiDAR BEV map: robot-centred, heading-up, 1 = seen free drivable ground.
+
+Layout of the ``[S, S]`` map (S = 64, cell side ``c`` = 30 / 64 m): row 0 is
+the farthest ahead, column 0 the robot's far left; the robot centre sits at the
+image centre (the corner shared by cells 31 and 32). Cell (i, j) has its
+centre at robot-frame ``x = (S/2 - 0.5 - i) c`` (forward),
+``y = (S/2 - 0.5 - j) c`` (left).
+
+A cell is 1 when its centre
+(1) lies on a drivable, non-occluder map cell,
+(2) is strictly closer than the LiDAR return of the beam nearest its azimuth
+    (which also bounds it to the LiDAR range), and
+(3) is not inside any disc or box (agents are splatted: each tests only the
+    cells in its bounding box).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from drlth.sim.rng import uniform
+
+STREAM_BEV_FLIP = 6
+
+
+@dataclass(frozen=True)
+class BevTables:
+    """Per-cell constants, flattened row-major over [S, S]."""
+
+    x: np.ndarray
+    """float64 [S*S] robot-frame forward coordinate of the cell centre [m]"""
+    y: np.ndarray
+    """float64 [S*S] robot-frame left coordinate [m]"""
+    dist: np.ndarray
+    """float64 [S*S] distance from the robot centre [m]"""
+    beam: np.ndarray
+    """int32 [S*S] index of the LiDAR beam nearest the cell's azimuth"""
+
+
+def bev_tables(size: int, cell: float, beams: int) -> BevTables:
+    """Precompute the per-cell tables of a ``size`` x ``size`` BEV map."""
+    idx = np.arange(size, dtype=np.float64)
+    xs = (size / 2 - 0.5 - idx) * cell  # [S] by row
+    ys = (size / 2 - 0.5 - idx) * cell  # [S] by column
+    x = np.repeat(xs, size)
+    y = np.tile(ys, size)
+    ang = np.arctan2(y, x)
+    beam = np.rint(ang / (2 * math.pi / beams)).astype(np.int64) % beams
+    return BevTables(x=x, y=y, dist=np.hypot(x, y), beam=beam.astype(np.int32))
+
+
+@njit(cache=True)
+def bev_render(
+    x, y, yaw, discs, boxes, vis, bx, by, bdist, bbeam, size, cell, code, ox, oy, res, out
+):
+    """BEV map of one environment (clean), written into ``out``.
+
+    :param x, y, yaw: robot pose (world frame).
+    :param discs: [Md, 4]; boxes: [Mb, 6] (see ARCHITECTURE.md).
+    :param vis: float32 [R] per-beam visible range [m] (LiDAR ranges after weather).
+    :param bx, by, bdist, bbeam: tables from :func:`bev_tables`.
+    :param code: uint8 [Y, X] packed map codes (bit 0 drivable, bit 1 occluder).
+    :param out: uint8 [S, S].
+    """
+    ny, nx = code.shape
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    inv = 1.0 / res
+    n = size * size
+    for p in range(n):
+        v = 0
+        if bdist[p] < vis[bbeam[p]]:
+            wx = x + c * bx[p] - s * by[p]
+            wy = y + s * bx[p] + c * by[p]
+            col = int(math.floor((wx - ox) * inv))
+            row = int(math.floor((wy - oy) * inv))
+            if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
+                v = 1
+        out[p // size, p % size] = v
+    half = size / 2 - 0.5
+    invc = 1.0 / cell
+    for i in range(discs.shape[0]):
+        r = float(discs[i, 2])
+        if r <= 0.0:
+            continue
+        wx = float(discs[i, 0]) - x
+        wy = float(discs[i, 1]) - y
+        rx = c * wx + s * wy
+        ry = -s * wx + c * wy
+        _zero_disc(rx, ry, r, half, invc, size, bx, by, out)
+    for i in range(boxes.shape[0]):
+        hl = float(boxes[i, 3])
+        if hl <= 0.0:
+            continue
+        hw = float(boxes[i, 4])
+        wx = float(boxes[i, 0]) - x
+        wy = float(boxes[i, 1]) - y
+        rx = c * wx + s * wy
+        ry = -s * wx + c * wy
+        psi = float(boxes[i, 2]) - yaw
+        _zero_box(rx, ry, psi, hl, hw, half, invc, size, bx, by, out)
+
+
+@njit(cache=True)
+def _cell_range(lo, hi, half, invc, size):
+    """Rows (or columns) whose centre coordinate lies in [lo, hi]."""
+    i0 = int(math.ceil(half - hi * invc))
+    i1 = int(math.floor(half - lo * invc))
+    return max(i0, 0), min(i1, size - 1)
+
+
+@njit(cache=True)
+def _zero_disc(rx, ry, r, half, invc, size, bx, by, out):
+    i0, i1 = _cell_range(rx - r, rx + r, half, invc, size)
+    j0, j1 = _cell_range(ry - r, ry + r, half, invc, size)
+    r2 = r * r
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            p = i * size + j
+            ddx = bx[p] - rx
+            ddy = by[p] - ry
+            if ddx * ddx + ddy * ddy <= r2:
+                out[i, j] = 0
+
+
+@njit(cache=True)
+def _zero_box(rx, ry, psi, hl, hw, half, invc, size, bx, by, out):
+    cp = math.cos(psi)
+    sp = math.sin(psi)
+    ex = abs(hl * cp) + abs(hw * sp)
+    ey = abs(hl * sp) + abs(hw * cp)
+    i0, i1 = _cell_range(rx - ex, rx + ex, half, invc, size)
+    j0, j1 = _cell_range(ry - ey, ry + ey, half, invc, size)
+    for i in range(i0, i1 + 1):
+        for j in range(j0, j1 + 1):
+            p = i * size + j
+            ddx = bx[p] - rx
+            ddy = by[p] - ry
+            lx = cp * ddx + sp * ddy
+            ly = -sp * ddx + cp * ddy
+            if abs(lx) <= hl and abs(ly) <= hw:
+                out[i, j] = 0
+
+
+@njit(cache=True)
+def bev_flip(out, flip, seed, step):
+    """Flip each cell with probability ``flip`` (hash of seed, step, cell)."""
+    if flip <= 0.0:
+        return
+    size = out.shape[1]
+    for p in range(out.shape[0] * size):
+        if uniform(seed, step, STREAM_BEV_FLIP, p) < flip:
+            i = p // size
+            j = p % size
+            out[i, j] = 1 - out[i, j]

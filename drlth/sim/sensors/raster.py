@@ -1,0 +1,164 @@
+"""Map rasters for the sensors: packed cell codes and the occluder ray tracer.
+
+The drivable and occluder rasters are packed into one uint8 code raster (one
+memory read per lookup). Rays through occluder cells (buildings) are traced
+exactly, cell boundary by cell boundary (Amanatides-Woo DDA), but in open space
+the tracer leaps ahead by a precomputed clearance: the Chebyshev (L-infinity)
+distance ``k`` in cells from a cell to the nearest occluder cell bounds the
+Euclidean distance from any point of the cell to any occluder cell by
+``k - 1`` cells, so a leap of ``k - 1`` cannot skip an occluder. The hit is
+still found by the exact DDA near the occluder: the result equals a pure DDA.
+
+Coordinates in the tracer are in cell units relative to the raster origin:
+``gx = (x - origin[0]) / resolution``, ``gy = (y - origin[1]) / resolution``;
+cell (row, col) = (floor(gy), floor(gx)) as in ARCHITECTURE.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from drlth.errors import MapError
+
+DRIVABLE = np.uint8(1)
+OCCLUDER = np.uint8(2)
+_FAR = 1 << 30
+
+
+def pack_map(drivable: np.ndarray, occluder: np.ndarray) -> np.ndarray:
+    """Pack the rasters into codes: bit 0 drivable, bit 1 occluder.
+
+    :param drivable: bool/uint8 [Y, X], nonzero = drivable.
+    :param occluder: bool/uint8 [Y, X], nonzero = blocks the LiDAR and the camera.
+    :returns: uint8 [Y, X] C-contiguous.
+    :raises MapError: on shape mismatch or an empty raster.
+    """
+    drivable = np.asarray(drivable)
+    occluder = np.asarray(occluder)
+    if drivable.ndim != 2 or drivable.shape != occluder.shape or drivable.size == 0:
+        raise MapError(
+            "drivable and occluder rasters must be non-empty 2-D arrays of the same shape, got "
+            f"{drivable.shape} and {occluder.shape}"
+        )
+    code = (drivable != 0).astype(np.uint8) | ((occluder != 0).astype(np.uint8) << 1)
+    return np.ascontiguousarray(code)
+
+
+@njit(cache=True)
+def chebyshev_clearance(code: np.ndarray) -> np.ndarray:
+    """L-infinity distance [cells] from each cell to the nearest occluder cell.
+
+    0 on occluder cells, 1 on their 8 neighbours, ...; a large value (2^30)
+    when the map has no occluder. Exact two-pass chessboard transform.
+
+    :param code: uint8 [Y, X] packed codes.
+    :returns: int32 [Y, X].
+    """
+    ny, nx = code.shape
+    d = np.empty((ny, nx), np.int32)
+    for i in range(ny):
+        for j in range(nx):
+            d[i, j] = 0 if (code[i, j] & 2) else _FAR
+    for i in range(ny):
+        for j in range(nx):
+            v = d[i, j]
+            if v == 0:
+                continue
+            if j > 0:
+                v = min(v, d[i, j - 1] + 1)
+            if i > 0:
+                v = min(v, d[i - 1, j] + 1)
+                if j > 0:
+                    v = min(v, d[i - 1, j - 1] + 1)
+                if j < nx - 1:
+                    v = min(v, d[i - 1, j + 1] + 1)
+            d[i, j] = v
+    for i in range(ny - 1, -1, -1):
+        for j in range(nx - 1, -1, -1):
+            v = d[i, j]
+            if v == 0:
+                continue
+            if j < nx - 1:
+                v = min(v, d[i, j + 1] + 1)
+            if i < ny - 1:
+                v = min(v, d[i + 1, j] + 1)
+                if j < nx - 1:
+                    v = min(v, d[i + 1, j + 1] + 1)
+                if j > 0:
+                    v = min(v, d[i + 1, j - 1] + 1)
+            d[i, j] = v
+    return d
+
+
+@njit(cache=True)
+def _enter_rect(px, py, dx, dy, t, nx, ny):
+    """Smallest t' >= t at which the ray is inside [0, nx] x [0, ny]; -1 if never."""
+    t0 = t
+    t1 = 1e300
+    if dx != 0.0:
+        a = (0.0 - px) / dx
+        b = (nx - px) / dx
+        t0 = max(t0, min(a, b))
+        t1 = min(t1, max(a, b))
+    elif px < 0.0 or px >= nx:
+        return -1.0
+    if dy != 0.0:
+        a = (0.0 - py) / dy
+        b = (ny - py) / dy
+        t0 = max(t0, min(a, b))
+        t1 = min(t1, max(a, b))
+    elif py < 0.0 or py >= ny:
+        return -1.0
+    if t0 >= t1:
+        return -1.0
+    return t0
+
+
+@njit(cache=True)
+def trace_occluders(px, py, dx, dy, tmax, code, clear):
+    """Distance to the first occluder cell along a ray, in cell units.
+
+    :param px, py: ray origin [cells] (grid coordinates, see the module docstring).
+    :param dx, dy: unit direction (world frame).
+    :param tmax: [cells] stop there.
+    :param code: uint8 [Y, X] packed codes; cells outside the raster never occlude.
+    :param clear: int32 [Y, X] from :func:`chebyshev_clearance`.
+    :returns: t of the entry into the first occluder cell, 0 if the origin is in
+        one, ``tmax`` when none is met before ``tmax``.
+    """
+    ny, nx = code.shape
+    t = 0.0
+    ix = int(math.floor(px))
+    iy = int(math.floor(py))
+    stepx = 1 if dx > 0.0 else -1
+    stepy = 1 if dy > 0.0 else -1
+    while t < tmax:
+        if ix < 0 or ix >= nx or iy < 0 or iy >= ny:
+            te = _enter_rect(px, py, dx, dy, t, float(nx), float(ny))
+            if te < 0.0 or te >= tmax:
+                return tmax
+            t = te
+            ix = min(max(int(math.floor(px + t * dx)), 0), nx - 1)
+            iy = min(max(int(math.floor(py + t * dy)), 0), ny - 1)
+            continue
+        if code[iy, ix] & 2:
+            return t
+        k = clear[iy, ix]
+        if k >= 2:
+            t += k - 1
+            ix = int(math.floor(px + t * dx))
+            iy = int(math.floor(py + t * dy))
+            continue
+        # exact DDA step to the next cell
+        tx = ((ix + (1 if dx > 0.0 else 0)) - px) / dx if dx != 0.0 else 1e300
+        ty = ((iy + (1 if dy > 0.0 else 0)) - py) / dy if dy != 0.0 else 1e300
+        if tx < ty:
+            t = max(t, tx)
+            ix += stepx
+        else:
+            t = max(t, ty)
+            iy += stepy
+    return tmax

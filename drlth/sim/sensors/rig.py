@@ -1,0 +1,267 @@
+"""SensorRig: LiDAR ranges, BEV map and FPV mask of many environments in one call.
+
+Per environment, in one Numba kernel (``prange`` over environments):
+
+1. LiDAR scan (exact agent and occluder hits) -> ranges [R];
+2. LiDAR weather (dropout, spurious returns) -> reported ranges + BEV visibility;
+3. BEV map from the visibility, the map and the agents; BEV label flips;
+4. FPV mask from the camera tables, the map, occluders and agents; camera
+   misses and flips.
+
+Every random draw hashes (env seed, step, stream, index): the output of an
+environment depends only on its own inputs, not on its slot in the batch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from drlth.errors import MapError, SensorDataError
+from drlth.sim.sensors.bev import bev_flip, bev_render, bev_tables
+from drlth.sim.sensors.camera import camera_tables, fpv_render, fpv_weather
+from drlth.sim.sensors.config import (
+    P_BEV_FLIP,
+    P_CAM_FLIP,
+    P_DROPOUT,
+    P_MISS_MAX,
+    P_MISS_SCALE,
+    P_MISS_START,
+    P_SPUR_MAX,
+    P_SPUR_MIN,
+    P_SPURIOUS,
+    SensorConfig,
+    Weather,
+    weather_table,
+)
+from drlth.sim.sensors.lidar import beam_directions, lidar_scan, lidar_weather
+from drlth.sim.sensors.raster import chebyshev_clearance, pack_map
+
+
+@njit(cache=True, parallel=True)
+def observe_batch(
+    pose,
+    discs,
+    boxes,
+    weather,
+    seed,
+    step,
+    wtab,
+    dir_c,
+    dir_s,
+    lidar_range,
+    bx,
+    by,
+    bdist,
+    bbeam,
+    bev_size,
+    bev_cell,
+    cam,
+    valid,
+    tdx,
+    tdy,
+    tdz,
+    tgx,
+    tgy,
+    ttg,
+    ts,
+    tray,
+    ray_c,
+    ray_s,
+    code,
+    clear,
+    ox,
+    oy,
+    res,
+    vis,
+    occ,
+    fpv,
+    bev,
+    ranges,
+):
+    """All sensors of E environments (see the module docstring).
+
+    :param pose: float64 [E, 3]; discs float32 [E, Md, 4]; boxes float32 [E, Mb, 6].
+    :param weather: int64 [E] weather codes; seed uint64 [E]; step int64 [E].
+    :param wtab: float64 [4, N_WEATHER_PARAMS] from ``weather_table``.
+    :param cam: float64 [6] camera_x, camera_y, camera_height, camera_range, focal, pitch.
+    :param vis: float32 [E, R] scratch; occ: float64 [E, K] scratch.
+    :param fpv: uint8 [E, H, W]; bev: uint8 [E, S, S]; ranges: float32 [E, R] outputs.
+    """
+    for e in prange(pose.shape[0]):
+        x = pose[e, 0]
+        y = pose[e, 1]
+        yaw = pose[e, 2]
+        w = weather[e]
+        sd = seed[e]
+        st = step[e]
+        lidar_scan(
+            x, y, yaw, discs[e], boxes[e], dir_c, dir_s, lidar_range, code, clear, ox, oy, res,
+            ranges[e],
+        )  # fmt: skip
+        lidar_weather(
+            ranges[e], vis[e], lidar_range, wtab[w, P_DROPOUT], wtab[w, P_SPURIOUS],
+            wtab[w, P_SPUR_MIN], wtab[w, P_SPUR_MAX], sd, st,
+        )  # fmt: skip
+        bev_render(
+            x, y, yaw, discs[e], boxes[e], vis[e], bx, by, bdist, bbeam, bev_size, bev_cell,
+            code, ox, oy, res, bev[e],
+        )  # fmt: skip
+        bev_flip(bev[e], wtab[w, P_BEV_FLIP], sd, st)
+        fpv_render(
+            x, y, yaw, discs[e], boxes[e], cam[0], cam[1], cam[2], cam[3], cam[4], cam[5],
+            valid, tdx, tdy, tdz, tgx, tgy, ttg, ts, tray, ray_c, ray_s, code, clear,
+            ox, oy, res, occ[e], fpv[e],
+        )  # fmt: skip
+        fpv_weather(
+            fpv[e], ts, wtab[w, P_MISS_MAX], wtab[w, P_MISS_START], wtab[w, P_MISS_SCALE],
+            wtab[w, P_CAM_FLIP], sd, st,
+        )  # fmt: skip
+
+
+class SensorRig:
+    """The UGV's LiDAR (ranges + BEV) and camera (FPV) over a shared map.
+
+    :param config: sensor geometry and weather models.
+    :param drivable: bool/uint8 [Y, X], nonzero = drivable ground.
+    :param occluder: uint8 [Y, X], nonzero = blocks LiDAR and camera (buildings).
+    :param origin: (2,) world x, y of the corner of cell (0, 0) [m].
+    :param resolution: [m] cell side.
+    """
+
+    def __init__(
+        self,
+        config: SensorConfig,
+        drivable: np.ndarray,
+        occluder: np.ndarray,
+        origin: np.ndarray | tuple[float, float],
+        resolution: float,
+    ) -> None:
+        self.config = config
+        self.code = pack_map(drivable, occluder)  # uint8 [Y, X]
+        self.clearance = chebyshev_clearance(self.code)  # int32 [Y, X]
+        origin = np.asarray(origin, np.float64)
+        if origin.shape != (2,) or not np.isfinite(origin).all():
+            raise MapError(f"origin must be 2 finite numbers, got {origin!r}")
+        if not (float(resolution) > 0.0):
+            raise MapError(f"resolution must be positive, got {resolution}")
+        self.origin = origin
+        self.resolution = float(resolution)
+        c = config
+        self.dir_c, self.dir_s = beam_directions(c.beams)
+        self.bev_tables = bev_tables(c.bev_size, c.bev_cell, c.beams)
+        self.cam_tables = camera_tables(
+            c.fpv_width,
+            c.fpv_height,
+            c.camera_hfov_deg,
+            c.camera_pitch_deg,
+            c.camera_x,
+            c.camera_y,
+            c.camera_height,
+            c.camera_range,
+            c.camera_occluder_rays,
+        )
+        t = self.cam_tables
+        self._cam = np.array(
+            [c.camera_x, c.camera_y, c.camera_height, c.camera_range, t.focal, t.pitch],
+            np.float64,
+        )
+        self.weather_table = weather_table(c.weather)  # float64 [4, P]
+        self._vis = np.zeros((0, c.beams), np.float32)
+        self._occ = np.zeros((0, c.camera_occluder_rays), np.float64)
+
+    def allocate(self, num_envs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Output buffers: fpv uint8 [E, H, W], bev uint8 [E, S, S], ranges float32 [E, R]."""
+        c = self.config
+        return (
+            np.zeros((num_envs, c.fpv_height, c.fpv_width), np.uint8),
+            np.zeros((num_envs, c.bev_size, c.bev_size), np.uint8),
+            np.zeros((num_envs, c.beams), np.float32),
+        )
+
+    def _check(self, pose, discs, boxes, weather, seed, step):
+        pose = np.ascontiguousarray(pose, np.float64)
+        if pose.ndim != 2 or pose.shape[1] != 3:
+            raise SensorDataError(f"pose must have shape (E, 3), got {pose.shape}")
+        e = pose.shape[0]
+        discs = np.ascontiguousarray(discs, np.float32)
+        if discs.ndim != 3 or discs.shape[0] != e or discs.shape[2] != 4:
+            raise SensorDataError(f"discs must have shape ({e}, Md, 4), got {discs.shape}")
+        boxes = np.ascontiguousarray(boxes, np.float32)
+        if boxes.ndim != 3 or boxes.shape[0] != e or boxes.shape[2] != 6:
+            raise SensorDataError(f"boxes must have shape ({e}, Mb, 6), got {boxes.shape}")
+        for name, a in (("pose", pose), ("discs", discs), ("boxes", boxes)):
+            if not np.isfinite(a).all():
+                raise SensorDataError(f"{name} holds NaN or infinite values")
+        if (discs[:, :, 2] < 0).any() or (boxes[:, :, 3:5] < 0).any():
+            raise SensorDataError("disc radii and box half-sizes must be >= 0")
+        weather = np.ascontiguousarray(weather, np.int64)
+        seed = np.ascontiguousarray(seed, np.uint64)
+        step = np.ascontiguousarray(step, np.int64)
+        for name, a in (("weather", weather), ("seed", seed), ("step", step)):
+            if a.shape != (e,):
+                raise SensorDataError(f"{name} must have shape ({e},), got {a.shape}")
+        if ((weather < 0) | (weather >= len(Weather))).any():
+            raise SensorDataError(
+                f"weather codes must be in 0..{len(Weather) - 1} (sunny, night, fog, rain), "
+                f"got {np.unique(weather).tolist()}"
+            )
+        if (step < 0).any():
+            raise SensorDataError("step counters must be >= 0")
+        return pose, discs, boxes, weather, seed, step
+
+    def observe(
+        self,
+        pose: np.ndarray,
+        discs: np.ndarray,
+        boxes: np.ndarray,
+        weather: np.ndarray,
+        seed: np.ndarray,
+        step: np.ndarray,
+        out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Render all sensors of E environments.
+
+        :param pose: [E, 3] robot x, y [m], yaw [rad], world frame.
+        :param discs: [E, Md, 4] x, y, radius, height (radius 0 = empty slot).
+        :param boxes: [E, Mb, 6] cx, cy, yaw, half-length, half-width, height.
+        :param weather: [E] int codes (:class:`Weather`).
+        :param seed: [E] uint64 per-environment seed of the perception errors.
+        :param step: [E] int step counter (a new draw each step).
+        :param out: optional buffers from :meth:`allocate`, written in place.
+        :returns: fpv uint8 [E, H, W], bev uint8 [E, S, S] (both {0, 1}),
+            ranges float32 [E, R] [m].
+        :raises SensorDataError: on wrong shapes, NaN, bad weather codes.
+        """
+        pose, discs, boxes, weather, seed, step = self._check(
+            pose, discs, boxes, weather, seed, step
+        )
+        e = pose.shape[0]
+        if out is None:
+            out = self.allocate(e)
+        fpv, bev, ranges = out
+        c = self.config
+        for name, a, shape, dt in (
+            ("fpv", fpv, (e, c.fpv_height, c.fpv_width), np.uint8),
+            ("bev", bev, (e, c.bev_size, c.bev_size), np.uint8),
+            ("ranges", ranges, (e, c.beams), np.float32),
+        ):
+            if a.shape != shape or a.dtype != dt or not a.flags.c_contiguous:
+                raise SensorDataError(
+                    f"out buffer {name} must be a C-contiguous {np.dtype(dt).name} array of "
+                    f"shape {shape}, got {a.dtype} {a.shape}"
+                )
+        if self._vis.shape[0] < e:
+            self._vis = np.zeros((e, c.beams), np.float32)
+            self._occ = np.zeros((e, c.camera_occluder_rays), np.float64)
+        b = self.bev_tables
+        t = self.cam_tables
+        observe_batch(
+            pose, discs, boxes, weather, seed, step, self.weather_table,
+            self.dir_c, self.dir_s, float(c.lidar_range),
+            b.x, b.y, b.dist, b.beam, c.bev_size, float(c.bev_cell),
+            self._cam, t.valid, t.dx, t.dy, t.dz, t.gx, t.gy, t.tg, t.s, t.ray, t.ray_c, t.ray_s,
+            self.code, self.clearance, float(self.origin[0]), float(self.origin[1]),
+            self.resolution, self._vis[:e], self._occ[:e], fpv, bev, ranges,
+        )  # fmt: skip
+        return fpv, bev, ranges

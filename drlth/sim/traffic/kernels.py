@@ -1,0 +1,691 @@
+"""Numba kernels of one physics sub-step of vehicles and cyclists, batched over E envs.
+
+Vehicles (kinematic bicycle, rear-axle reference, wheelbase ``L``):
+
+.. math::
+    \\dot x_r = v\\cos\\psi,\\quad \\dot y_r = v\\sin\\psi,\\quad
+    \\dot\\psi = \\frac{v}{L}\\tan\\delta
+
+integrated exactly over a step (an arc at constant v, delta); the state
+position is the box centre, ``L / 2`` ahead of the rear axle. The steering
+angle comes from pure pursuit of a point on the lane centre,
+``delta = atan(2 L sin(alpha) / l_d)``. The speed follows the IDM
+(Treiber et al. 2000) behind the most constraining obstacle in the corridor
+along the path:
+
+.. math::
+    \\dot v = a\\Big[1 - (v / v_0)^\\delta - \\big(s^*(v, \\Delta v) / s\\big)^2\\Big],\\quad
+    s^* = s_0 + \\max\\big(0, vT + \\frac{v \\Delta v}{2\\sqrt{ab}}\\big)
+
+with the net gap ``s`` (see ``params.py``). Speeds are never negative; an
+emergency clamp keeps a step from closing any gap below ``hard_margin``.
+
+Cyclists ride the lane centre line at a lateral offset ``d`` (left positive)
+near the right edge, with the same IDM form (their own constants) and a
+bounded side-step away from a slow obstacle ahead.
+
+Decisions of a sub-step are taken for all agents from the state at its start
+(Jacobi update), then all agents move.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from drlth.sim.traffic.lanes import (
+    CLASS_CYCLIST,
+    CLASS_VEHICLE,
+    choose_successor,
+    lane_pose_at,
+    point_index,
+    project_on_lane,
+    sample_path,
+)
+from drlth.sim.traffic.params import (
+    C_ACCEL,
+    C_AVOID_DISTANCE,
+    C_CORRIDOR_MARGIN,
+    C_DECEL,
+    C_DELTA,
+    C_EDGE_MARGIN,
+    C_HARD_MARGIN,
+    C_HEADWAY,
+    C_LATERAL_RATE,
+    C_LOOKAHEAD,
+    C_MAX_BRAKE,
+    C_MAX_SHIFT,
+    C_MIN_GAP,
+    C_SAMPLE_STEP,
+    V_ACCEL,
+    V_CORRIDOR_MARGIN,
+    V_DECEL,
+    V_DELTA,
+    V_HARD_MARGIN,
+    V_HEADWAY,
+    V_LOOKAHEAD,
+    V_MAX_BRAKE,
+    V_MAX_STEER,
+    V_MIN_GAP,
+    V_PURSUIT_GAIN,
+    V_PURSUIT_MIN,
+    V_SAMPLE_STEP,
+    V_WHEELBASE_RATIO,
+)
+
+
+@njit(cache=True)
+def idm_accel(v, v0, gap, v_lead, a, b, s0, headway, delta):
+    """IDM acceleration [m/s^2] for speed v behind a leader at net ``gap`` moving at ``v_lead``.
+
+    ``gap = inf`` gives the free-road term only.
+    """
+    free = 1.0 - (v / max(v0, 1e-3)) ** delta
+    if not math.isfinite(gap):
+        return a * free
+    s_star = s0 + max(0.0, v * headway + v * (v - v_lead) / (2.0 * math.sqrt(a * b)))
+    g = max(gap, 1e-2)
+    return a * (free - (s_star / g) ** 2)
+
+
+@njit(cache=True)
+def bicycle_step(xr, yr, yaw, v, steer, wheelbase, dt):
+    """Exact rear-axle kinematic bicycle over ``dt`` at constant v [m/s] and steer [rad].
+
+    Returns the new (x_rear, y_rear, yaw). Constant steering traces a circle of
+    radius ``wheelbase / tan(steer)``.
+    """
+    w = v * math.tan(steer) / wheelbase  # yaw rate [rad/s]
+    dpsi = w * dt
+    if abs(dpsi) < 1e-9:
+        return xr + v * dt * math.cos(yaw), yr + v * dt * math.sin(yaw), yaw
+    rad = v / w
+    yaw1 = yaw + dpsi
+    x1 = xr + rad * (math.sin(yaw1) - math.sin(yaw))
+    y1 = yr - rad * (math.cos(yaw1) - math.cos(yaw))
+    return x1, y1, math.atan2(math.sin(yaw1), math.cos(yaw1))
+
+
+@njit(cache=True)
+def _project(px, py, pd, n, ox, oy):
+    # (along, lat, tangent cos, tangent sin) of (ox, oy) on the sampled path; along < 0 = behind
+    best = math.inf
+    along = -1.0
+    lat = 0.0
+    tc = 1.0
+    ts = 0.0
+    for k in range(n - 1):
+        ax = px[k]
+        ay = py[k]
+        bx = px[k + 1] - ax
+        by = py[k + 1] - ay
+        ll = bx * bx + by * by
+        if ll < 1e-12:
+            continue
+        t = ((ox - ax) * bx + (oy - ay) * by) / ll
+        if t < 0.0 and k > 0:
+            t = 0.0
+        if t > 1.0 and k < n - 2:
+            t = 1.0
+        qx = ax + t * bx
+        qy = ay + t * by
+        d = (ox - qx) ** 2 + (oy - qy) ** 2
+        if d < best:
+            best = d
+            seg = math.sqrt(ll)
+            ux = bx / seg
+            uy = by / seg
+            along = pd[k] + t * (pd[k + 1] - pd[k])
+            lat = ux * (oy - ay) - uy * (ox - ax)
+            tc = ux
+            ts = uy
+    if best == math.inf:
+        return -1.0, 0.0, 1.0, 0.0
+    return along, lat, tc, ts
+
+
+@njit(cache=True)
+def _box_extent(oc, os_, hl, hw, tc, ts):
+    # half extents of a box (heading cos oc, sin os_) along / across a path tangent (tc, ts)
+    c = abs(oc * tc + os_ * ts)
+    s = abs(-oc * ts + os_ * tc)
+    return hl * c + hw * s, hl * s + hw * c
+
+
+@njit(cache=True)
+def _collect(
+    e,
+    ego_cls,
+    ego_idx,
+    ex,
+    ey,
+    reach,
+    lat_keep,
+    alongside,
+    px,
+    py,
+    pd,
+    n,
+    veh_pos,
+    veh_yaw,
+    veh_speed,
+    veh_length,
+    veh_width,
+    veh_active,
+    cyc_pos,
+    cyc_yaw,
+    cyc_speed,
+    cyc_radius,
+    cyc_active,
+    boxes,
+    box_vel,
+    discs,
+    disc_vel,
+    c_along,
+    c_lat,
+    c_et,
+    c_en,
+    c_v,
+):
+    """Fill candidate buffers with every obstacle ahead on the path whose |lat| - extent < lat_keep.
+
+    Returns the number of candidates. ``reach``: Euclidean pre-filter radius [m].
+    "Ahead" means a centre ahead of the ego's (along > 0); with ``alongside`` an
+    obstacle whose far end is still ahead (along + extent > 0) counts too.
+    """
+    m = 0
+    r2 = reach * reach
+    for j in range(veh_pos.shape[1]):
+        if not veh_active[e, j] or (ego_cls == CLASS_VEHICLE and j == ego_idx):
+            continue
+        ox = veh_pos[e, j, 0]
+        oy = veh_pos[e, j, 1]
+        if (ox - ex) ** 2 + (oy - ey) ** 2 > r2:
+            continue
+        along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
+        if along <= -8.0:
+            continue
+        oc = math.cos(veh_yaw[e, j])
+        os_ = math.sin(veh_yaw[e, j])
+        et, en = _box_extent(oc, os_, 0.5 * veh_length[e, j], 0.5 * veh_width[e, j], tc, ts)
+        if along <= (-et if alongside else 0.0) or abs(lat) - en >= lat_keep:
+            continue
+        if ego_cls == CLASS_VEHICLE and j > ego_idx:
+            # deadlock breaker: of two crossing vehicles that block each other, the
+            # lower index goes first. "I block j" = I am in j's straight forward corridor.
+            ec = math.cos(veh_yaw[e, ego_idx])
+            es = math.sin(veh_yaw[e, ego_idx])
+            if ec * oc + es * os_ < 0.7:
+                rx = ex - ox
+                ry = ey - oy
+                fwd = rx * oc + ry * os_
+                side = abs(-rx * os_ + ry * oc)
+                if fwd > 0.0 and side < 0.5 * (veh_width[e, j] + veh_width[e, ego_idx]) + 0.5:
+                    continue
+        c_along[m] = along
+        c_lat[m] = lat
+        c_et[m] = et
+        c_en[m] = en
+        c_v[m] = veh_speed[e, j] * (oc * tc + os_ * ts)
+        m += 1
+    for j in range(cyc_pos.shape[1]):
+        if not cyc_active[e, j] or (ego_cls == CLASS_CYCLIST and j == ego_idx):
+            continue
+        ox = cyc_pos[e, j, 0]
+        oy = cyc_pos[e, j, 1]
+        if (ox - ex) ** 2 + (oy - ey) ** 2 > r2:
+            continue
+        along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
+        r = cyc_radius[e, j]
+        if along <= (-r if alongside else 0.0) or abs(lat) - r >= lat_keep:
+            continue
+        c_along[m] = along
+        c_lat[m] = lat
+        c_et[m] = r
+        c_en[m] = r
+        c_v[m] = cyc_speed[e, j] * (math.cos(cyc_yaw[e, j]) * tc + math.sin(cyc_yaw[e, j]) * ts)
+        m += 1
+    for j in range(boxes.shape[1]):
+        hl = boxes[e, j, 3]
+        if hl <= 0.0:
+            continue
+        ox = boxes[e, j, 0]
+        oy = boxes[e, j, 1]
+        if (ox - ex) ** 2 + (oy - ey) ** 2 > r2:
+            continue
+        along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
+        if along <= -8.0:
+            continue
+        et, en = _box_extent(
+            math.cos(boxes[e, j, 2]), math.sin(boxes[e, j, 2]), hl, boxes[e, j, 4], tc, ts
+        )
+        if along <= (-et if alongside else 0.0) or abs(lat) - en >= lat_keep:
+            continue
+        c_along[m] = along
+        c_lat[m] = lat
+        c_et[m] = et
+        c_en[m] = en
+        c_v[m] = box_vel[e, j, 0] * tc + box_vel[e, j, 1] * ts
+        m += 1
+    for j in range(discs.shape[1]):
+        r = discs[e, j, 2]
+        if r <= 0.0:
+            continue
+        ox = discs[e, j, 0]
+        oy = discs[e, j, 1]
+        if (ox - ex) ** 2 + (oy - ey) ** 2 > r2:
+            continue
+        along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
+        if along <= (-r if alongside else 0.0) or abs(lat) - r >= lat_keep:
+            continue
+        c_along[m] = along
+        c_lat[m] = lat
+        c_et[m] = r
+        c_en[m] = r
+        c_v[m] = disc_vel[e, j, 0] * tc + disc_vel[e, j, 1] * ts
+        m += 1
+    return m
+
+
+@njit(cache=True)
+def _advance_lane(lane_length, succ_offsets, succ, seed, cls, agent, lane, s, count):
+    # move (lane, s, count) past lane ends; a dead end clamps s at its end
+    while s > lane_length[lane]:
+        nxt = choose_successor(succ_offsets, succ, seed, cls, agent, count, lane)
+        if nxt < 0:
+            return lane, lane_length[lane], count
+        s -= lane_length[lane]
+        lane = nxt
+        count += 1
+    return lane, max(s, 0.0), count
+
+
+@njit(cache=True)
+def traffic_step(
+    lane_offsets,
+    lane_xy,
+    lane_s,
+    lane_yaw,
+    lane_width,
+    lane_length,
+    succ_offsets,
+    succ,
+    env_seed,
+    dt,
+    veh_lane,
+    veh_s,
+    veh_nchg,
+    veh_pos,
+    veh_yaw,
+    veh_speed,
+    veh_length,
+    veh_width,
+    veh_vdes,
+    veh_active,
+    cyc_lane,
+    cyc_s,
+    cyc_nchg,
+    cyc_d,
+    cyc_pos,
+    cyc_yaw,
+    cyc_speed,
+    cyc_vdes,
+    cyc_radius,
+    cyc_active,
+    boxes,
+    box_vel,
+    discs,
+    disc_vel,
+    vp,
+    cp,
+):
+    """Advance vehicles and cyclists of E envs by ``dt`` seconds, in place.
+
+    Shapes: vehicles ``veh_*`` [E, Mv] (``veh_pos`` [E, Mv, 2]); cyclists
+    ``cyc_*`` [E, Mc] (``cyc_pos`` [E, Mc, 2]); other obstacles ``boxes``
+    [E, Mb, 6] (cx, cy, yaw, hl, hw, h; hl 0 = unused: robot, static obstacles)
+    with world velocities ``box_vel`` [E, Mb, 2], ``discs`` [E, Md, 4]
+    (x, y, r, h; r 0 = unused: pedestrians) with ``disc_vel`` [E, Md, 2];
+    ``env_seed`` [E] uint64 seeds the turn choices; ``vp`` / ``cp`` parameter
+    vectors (``VehicleParams.as_array()`` / ``CyclistParams.as_array()``).
+    """
+    n_env = veh_pos.shape[0]
+    mv = veh_pos.shape[1]
+    mc = cyc_pos.shape[1]
+    kv = int(vp[V_LOOKAHEAD] / vp[V_SAMPLE_STEP]) + 2
+    kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
+    kmax = max(kv, kc)
+    px = np.empty(kmax)
+    py = np.empty(kmax)
+    pd = np.empty(kmax)
+    n_obs = mv + mc + boxes.shape[1] + discs.shape[1]
+    c_along = np.empty(n_obs)
+    c_lat = np.empty(n_obs)
+    c_et = np.empty(n_obs)
+    c_en = np.empty(n_obs)
+    c_v = np.empty(n_obs)
+    acc_v = np.zeros(mv)
+    steer_v = np.zeros(mv)
+    gmin_v = np.zeros(mv)
+    acc_c = np.zeros(mc)
+    dnew_c = np.zeros(mc)
+    gmin_c = np.zeros(mc)
+
+    a_v = vp[V_ACCEL]
+    b_v = vp[V_DECEL]
+    a_c = cp[C_ACCEL]
+    b_c = cp[C_DECEL]
+
+    for e in range(n_env):
+        seed = env_seed[e]
+        # ---- decisions, vehicles ----
+        for i in range(mv):
+            if not veh_active[e, i]:
+                continue
+            v = float(veh_speed[e, i])
+            hl = 0.5 * veh_length[e, i]
+            hw = 0.5 * veh_width[e, i]
+            wb = vp[V_WHEELBASE_RATIO] * veh_length[e, i]
+            yaw = float(veh_yaw[e, i])
+            ex = float(veh_pos[e, i, 0])
+            ey = float(veh_pos[e, i, 1])
+            n, dead = sample_path(
+                lane_offsets,
+                lane_xy,
+                lane_s,
+                lane_yaw,
+                lane_width,
+                lane_length,
+                succ_offsets,
+                succ,
+                seed,
+                CLASS_VEHICLE,
+                i,
+                veh_lane[e, i],
+                float(veh_s[e, i]),
+                veh_nchg[e, i],
+                vp[V_SAMPLE_STEP],
+                kv,
+                px,
+                py,
+                pd,
+            )
+            # pure pursuit towards the path point l_d ahead of the rear axle
+            ld = max(vp[V_PURSUIT_MIN], vp[V_PURSUIT_GAIN] * v)
+            target = max(ld - 0.5 * wb, 0.5)
+            tx = px[n - 1]
+            ty = py[n - 1]
+            for k in range(n - 1):
+                if pd[k + 1] >= target:
+                    seg = pd[k + 1] - pd[k]
+                    t = (target - pd[k]) / seg if seg > 1e-9 else 1.0
+                    tx = px[k] + t * (px[k + 1] - px[k])
+                    ty = py[k] + t * (py[k + 1] - py[k])
+                    break
+            cy_ = math.cos(yaw)
+            sy_ = math.sin(yaw)
+            rx = ex - 0.5 * wb * cy_
+            ry = ey - 0.5 * wb * sy_
+            dx = tx - rx
+            dy = ty - ry
+            dist = math.sqrt(dx * dx + dy * dy)
+            steer = 0.0
+            if dist > 1e-3:
+                alpha = math.atan2(dy, dx) - yaw
+                steer = math.atan2(2.0 * wb * math.sin(alpha), dist)
+            ms = vp[V_MAX_STEER]
+            steer_v[i] = min(max(steer, -ms), ms)
+            # IDM behind the most constraining obstacle in the corridor
+            m = _collect(
+                e,
+                CLASS_VEHICLE,
+                i,
+                ex,
+                ey,
+                pd[n - 1] + hl + 8.0,
+                hw + vp[V_CORRIDOR_MARGIN],
+                False,
+                px,
+                py,
+                pd,
+                n,
+                veh_pos,
+                veh_yaw,
+                veh_speed,
+                veh_length,
+                veh_width,
+                veh_active,
+                cyc_pos,
+                cyc_yaw,
+                cyc_speed,
+                cyc_radius,
+                cyc_active,
+                boxes,
+                box_vel,
+                discs,
+                disc_vel,
+                c_along,
+                c_lat,
+                c_et,
+                c_en,
+                c_v,
+            )
+            v0 = veh_vdes[e, i]
+            acc = idm_accel(v, v0, math.inf, 0.0, a_v, b_v, 0.0, 0.0, vp[V_DELTA])
+            gmin = math.inf
+            if math.isfinite(dead):
+                gmin = dead - hl
+                acc = min(
+                    acc,
+                    idm_accel(
+                        v, v0, gmin, 0.0, a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]
+                    ),
+                )
+            for k in range(m):
+                g = c_along[k] - c_et[k] - hl
+                acc = min(
+                    acc,
+                    idm_accel(
+                        v, v0, g, c_v[k], a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]
+                    ),
+                )
+                gmin = min(gmin, g)
+            acc_v[i] = max(acc, -vp[V_MAX_BRAKE])
+            gmin_v[i] = gmin
+        # ---- decisions, cyclists ----
+        for i in range(mc):
+            if not cyc_active[e, i]:
+                continue
+            v = float(cyc_speed[e, i])
+            r = float(cyc_radius[e, i])
+            lane = cyc_lane[e, i]
+            s = float(cyc_s[e, i])
+            d = float(cyc_d[e, i])
+            j = point_index(lane_offsets, lane_s, lane, s)
+            cx, cy, _, w = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
+            n, dead = sample_path(
+                lane_offsets,
+                lane_xy,
+                lane_s,
+                lane_yaw,
+                lane_width,
+                lane_length,
+                succ_offsets,
+                succ,
+                seed,
+                CLASS_CYCLIST,
+                i,
+                lane,
+                s,
+                cyc_nchg[e, i],
+                cp[C_SAMPLE_STEP],
+                kc,
+                px,
+                py,
+                pd,
+            )
+            margin = cp[C_CORRIDOR_MARGIN]
+            d_lim = max(0.5 * w - r - 0.05, 0.0)
+            d_base = min(max(-(0.5 * w - cp[C_EDGE_MARGIN]), -d_lim), d_lim)
+            m = _collect(
+                e,
+                CLASS_CYCLIST,
+                i,
+                cx,
+                cy,
+                pd[n - 1] + 8.0,
+                0.5 * w + r + margin,
+                True,
+                px,
+                py,
+                pd,
+                n,
+                veh_pos,
+                veh_yaw,
+                veh_speed,
+                veh_length,
+                veh_width,
+                veh_active,
+                cyc_pos,
+                cyc_yaw,
+                cyc_speed,
+                cyc_radius,
+                cyc_active,
+                boxes,
+                box_vel,
+                discs,
+                disc_vel,
+                c_along,
+                c_lat,
+                c_et,
+                c_en,
+                c_v,
+            )
+            # side-step: the nearest slow obstacle blocking the riding line
+            v0 = cyc_vdes[e, i]
+            d_t = d_base
+            best = cp[C_AVOID_DISTANCE]
+            kb = -1
+            for k in range(m):
+                g = c_along[k] - c_et[k] - r
+                blocks = abs(c_lat[k] - d_base) < r + c_en[k] + margin
+                if blocks and g < best and c_v[k] < 0.5 * v0:
+                    best = g
+                    kb = k
+            if kb >= 0:
+                clear = c_en[kb] + r + margin + 0.05
+                d_left = c_lat[kb] + clear
+                d_right = c_lat[kb] - clear
+                ok_l = abs(d_left - d_base) <= cp[C_MAX_SHIFT] and abs(d_left) <= d_lim
+                ok_r = abs(d_right - d_base) <= cp[C_MAX_SHIFT] and abs(d_right) <= d_lim
+                if ok_l and (not ok_r or abs(d_left - d_base) <= abs(d_right - d_base)):
+                    d_t = d_left
+                elif ok_r:
+                    d_t = d_right
+            step = cp[C_LATERAL_RATE] * dt
+            d1 = d + min(max(d_t - d, -step), step)
+            d1 = min(max(d1, -d_lim), d_lim)
+            for k in range(m):
+                if c_along[k] - c_et[k] - r > 0.0:
+                    continue
+                # alongside: never move sideways into it (stay where we are if already close)
+                reach = r + c_en[k] + margin
+                if c_lat[k] <= d:
+                    d1 = max(d1, min(d, c_lat[k] + reach))
+                else:
+                    d1 = min(d1, max(d, c_lat[k] - reach))
+            lo = min(d, d1)
+            hi = max(d, d1)
+            acc = idm_accel(v, v0, math.inf, 0.0, a_c, b_c, 0.0, 0.0, cp[C_DELTA])
+            gmin = math.inf
+            if math.isfinite(dead):
+                gmin = dead - r
+                acc = min(
+                    acc,
+                    idm_accel(
+                        v, v0, gmin, 0.0, a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]
+                    ),
+                )
+            for k in range(m):
+                reach = r + c_en[k] + margin
+                g = c_along[k] - c_et[k] - r
+                if g <= 0.0 or c_lat[k] + reach <= lo or c_lat[k] - reach >= hi:
+                    continue
+                acc = min(
+                    acc,
+                    idm_accel(
+                        v, v0, g, c_v[k], a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]
+                    ),
+                )
+                gmin = min(gmin, g)
+            acc_c[i] = max(acc, -cp[C_MAX_BRAKE])
+            dnew_c[i] = d1
+            gmin_c[i] = gmin
+        # ---- motion, vehicles ----
+        for i in range(mv):
+            if not veh_active[e, i]:
+                continue
+            v1 = max(0.0, veh_speed[e, i] + acc_v[i] * dt)
+            if math.isfinite(gmin_v[i]):
+                v1 = min(v1, max(gmin_v[i] - vp[V_HARD_MARGIN], 0.0) / dt)
+            wb = vp[V_WHEELBASE_RATIO] * veh_length[e, i]
+            yaw = float(veh_yaw[e, i])
+            xr = veh_pos[e, i, 0] - 0.5 * wb * math.cos(yaw)
+            yr = veh_pos[e, i, 1] - 0.5 * wb * math.sin(yaw)
+            xr, yr, yaw = bicycle_step(xr, yr, yaw, v1, steer_v[i], wb, dt)
+            x = xr + 0.5 * wb * math.cos(yaw)
+            y = yr + 0.5 * wb * math.sin(yaw)
+            veh_pos[e, i, 0] = x
+            veh_pos[e, i, 1] = y
+            veh_yaw[e, i] = yaw
+            veh_speed[e, i] = v1
+            lane = veh_lane[e, i]
+            cnt = veh_nchg[e, i]
+            s1 = project_on_lane(lane_offsets, lane_xy, lane_s, lane, x, y, veh_s[e, i] + v1 * dt, 3)
+            while s1 > lane_length[lane]:
+                nxt = choose_successor(succ_offsets, succ, seed, CLASS_VEHICLE, i, cnt, lane)
+                if nxt < 0:
+                    s1 = lane_length[lane]
+                    break
+                s1 -= lane_length[lane]
+                lane = nxt
+                cnt += 1
+                s1 = project_on_lane(lane_offsets, lane_xy, lane_s, lane, x, y, s1, 3)
+            veh_lane[e, i] = lane
+            veh_s[e, i] = max(s1, 0.0)
+            veh_nchg[e, i] = cnt
+        # ---- motion, cyclists ----
+        for i in range(mc):
+            if not cyc_active[e, i]:
+                continue
+            v1 = max(0.0, cyc_speed[e, i] + acc_c[i] * dt)
+            if math.isfinite(gmin_c[i]):
+                v1 = min(v1, max(gmin_c[i] - cp[C_HARD_MARGIN], 0.0) / dt)
+            lane, s1, cnt = _advance_lane(
+                lane_length,
+                succ_offsets,
+                succ,
+                seed,
+                CLASS_CYCLIST,
+                i,
+                cyc_lane[e, i],
+                cyc_s[e, i] + v1 * dt,
+                cyc_nchg[e, i],
+            )
+            d0 = float(cyc_d[e, i])
+            d1 = dnew_c[i]
+            j = point_index(lane_offsets, lane_s, lane, s1)
+            x, y, lyaw, _ = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s1)
+            yaw = lyaw
+            if v1 * dt > 1e-4:
+                yaw = lyaw + math.atan2(d1 - d0, v1 * dt)
+            cyc_pos[e, i, 0] = x - d1 * math.sin(lyaw)
+            cyc_pos[e, i, 1] = y + d1 * math.cos(lyaw)
+            cyc_yaw[e, i] = yaw
+            cyc_speed[e, i] = v1
+            cyc_lane[e, i] = lane
+            cyc_s[e, i] = s1
+            cyc_nchg[e, i] = cnt
+            cyc_d[e, i] = d1

@@ -1,0 +1,205 @@
+"""Static obstacles at the road side: parked cars and barriers.
+
+Both are oriented boxes aligned with a right-most driving lane (one whose right
+neighbour is not a driving cell), outside junctions:
+
+- a parked car (4.5 m x 1.9 m) sits with its inner side ``lane_clearance``
+  metres right of the lane centre, so a car of up to ``2 * lane_clearance`` m
+  width still passes in its lane; the rest of it lies over the outer part of
+  the lane, the shoulder, a parking lane or the kerb;
+- a barrier (2.0 m x 0.4 m) stands on the road edge, reaching
+  ``barrier_intrusion`` metres into the lane.
+
+Placement draws from a ``numpy.random.Generator`` with a bounded number of
+attempts per obstacle and raises :class:`~drlth.errors.SpawnError` naming the
+obstacle that did not fit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from drlth.errors import ConfigError, MapError, SpawnError
+from drlth.sim.traffic.lanes import LaneGraph
+
+# Surface codes of docs/ARCHITECTURE.md (drlth.maps.Surface)
+VOID, DRIVING, SHOULDER, SIDEWALK, PARKING, JUNCTION = range(6)
+
+
+@dataclass(frozen=True)
+class StaticParams:
+    """Sizes [m] and placement rules of static obstacles."""
+
+    parked_length: float = 4.5
+    """Parked car length [m]."""
+    parked_width: float = 1.9
+    """Parked car width [m]."""
+    parked_height: float = 1.5
+    """Parked car height [m] (what the sensors see)."""
+    barrier_length: float = 2.0
+    """Barrier length [m]."""
+    barrier_width: float = 0.4
+    """Barrier width [m]."""
+    barrier_height: float = 1.0
+    """Barrier height [m]."""
+    lane_clearance: float = 1.2
+    """Lateral distance from the lane centre to a parked car's inner side [m]."""
+    barrier_intrusion: float = 0.2
+    """How far a barrier reaches into the lane from its edge [m]."""
+    end_margin: float = 3.0
+    """Minimum distance of an obstacle from either end of its lane [m] (keeps junction mouths free)."""
+    spacing: float = 0.5
+    """Minimum free distance between two static obstacles [m]."""
+    max_attempts: int = 200
+    """Draws per obstacle before giving up."""
+
+    def __post_init__(self) -> None:
+        for name in (
+            "parked_length",
+            "parked_width",
+            "parked_height",
+            "barrier_length",
+            "barrier_width",
+            "barrier_height",
+        ):
+            if not getattr(self, name) > 0.0:
+                raise ConfigError(f"StaticParams.{name} must be > 0")
+        if self.max_attempts < 1:
+            raise ConfigError("StaticParams.max_attempts must be >= 1")
+
+
+def boxes_overlap(a: np.ndarray, b: np.ndarray, inflate: float = 0.0) -> bool:
+    """True when two oriented boxes (cx, cy, yaw, hl, hw) overlap (separating axes).
+
+    ``inflate`` [m] grows both half extents, so boxes closer than 2 * inflate count.
+    """
+    ca, sa, cb, sb = math.cos(a[2]), math.sin(a[2]), math.cos(b[2]), math.sin(b[2])
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    ahl, ahw, bhl, bhw = a[3] + inflate, a[4] + inflate, b[3] + inflate, b[4] + inflate
+    for ux, uy in ((ca, sa), (-sa, ca), (cb, sb), (-sb, cb)):
+        ra = ahl * abs(ca * ux + sa * uy) + ahw * abs(-sa * ux + ca * uy)
+        rb = bhl * abs(cb * ux + sb * uy) + bhw * abs(-sb * ux + cb * uy)
+        if abs(dx * ux + dy * uy) >= ra + rb:
+            return False
+    return True
+
+
+def _box_cells_ok(box: np.ndarray, allowed: np.ndarray, origin: np.ndarray, res: float) -> bool:
+    # every sample of the box (spacing <= res/2) on an allowed cell of the raster
+    cx, cy, yaw, hl, hw = (float(v) for v in box)
+    nu = max(int(math.ceil(2 * hl / (0.5 * res))), 1) + 1
+    nv = max(int(math.ceil(2 * hw / (0.5 * res))), 1) + 1
+    u, v = np.meshgrid(np.linspace(-hl, hl, nu), np.linspace(-hw, hw, nv), indexing="ij")
+    c, s = math.cos(yaw), math.sin(yaw)
+    x = cx + c * u - s * v
+    y = cy + s * u + c * v
+    col = np.floor((x - origin[0]) / res).astype(np.int64)
+    row = np.floor((y - origin[1]) / res).astype(np.int64)
+    ny, nx = allowed.shape
+    if col.min() < 0 or row.min() < 0 or col.max() >= nx or row.max() >= ny:
+        return False
+    return bool(allowed[row, col].all())
+
+
+def _surface_at(surface: np.ndarray, origin: np.ndarray, res: float, x: float, y: float) -> int:
+    col = int(math.floor((x - origin[0]) / res))
+    row = int(math.floor((y - origin[1]) / res))
+    if 0 <= row < surface.shape[0] and 0 <= col < surface.shape[1]:
+        return int(surface[row, col])
+    return VOID
+
+
+def place_static_obstacles(
+    town: Any,
+    rng: np.random.Generator,
+    n_parked: int,
+    n_barriers: int,
+    keep_clear: Any = (),
+    params: StaticParams | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Place parked cars then barriers at the road side of a town.
+
+    :param town: a ``TownMap`` or any object with ``surface`` (Y, X) uint8, ``origin`` (2,),
+        ``resolution`` and the lane-graph fields.
+    :param keep_clear: iterable of (x, y, r) discs [m] no obstacle may touch (robot start,
+        goal, route points, spawned agents).
+    :returns: ``boxes`` [Ms, 5] float32 (cx, cy, yaw, half-length, half-width), parked cars
+        first, and ``heights`` [Ms] float32 [m]; Ms = n_parked + n_barriers.
+    :raises SpawnError: when an obstacle cannot be placed in ``params.max_attempts`` draws.
+    """
+    p = params or StaticParams()
+    for name, n in (("n_parked", n_parked), ("n_barriers", n_barriers)):
+        if not isinstance(n, (int, np.integer)) or n < 0:
+            raise SpawnError(f"{name} must be a non-negative integer, got {n!r}")
+    try:
+        surface = np.asarray(town.surface)
+        origin = np.asarray(town.origin, dtype=np.float64)
+        res = float(town.resolution)
+    except AttributeError as exc:
+        raise MapError(f"static obstacles need a town raster: {exc}") from None
+    graph = LaneGraph.from_town(town)
+    # a static obstacle may lie on road, shoulder, parking or kerb; never in a junction or void
+    allowed = np.isin(surface, (DRIVING, SHOULDER, SIDEWALK, PARKING))
+    kc = np.asarray(list(keep_clear), dtype=np.float64).reshape(-1, 3)
+
+    kinds = [("parked car", p.parked_length, p.parked_width, p.parked_height)] * n_parked
+    kinds += [("barrier", p.barrier_length, p.barrier_width, p.barrier_height)] * n_barriers
+    placed: list[np.ndarray] = []
+    heights: list[float] = []
+    count = {"parked car": 0, "barrier": 0}
+    for what, length, width, height in kinds:
+        count[what] += 1
+        hl, hw = 0.5 * length, 0.5 * width
+        lanes = np.flatnonzero(
+            ~graph.lane_in_junction & (graph.lane_length >= length + 2.0 * p.end_margin)
+        )
+        total = n_parked if what == "parked car" else n_barriers
+        if lanes.size == 0:
+            raise SpawnError(f"cannot place {what} {count[what]} of {total}: no lane long enough")
+        w = graph.lane_length[lanes].astype(np.float64)
+        w /= w.sum()
+        for _ in range(p.max_attempts):
+            lane = int(lanes[rng.choice(lanes.size, p=w)])
+            lo = p.end_margin + hl
+            s = float(rng.uniform(lo, float(graph.lane_length[lane]) - lo))
+            x, y, yaw, lw = graph.pose(lane, s)
+            nx, ny = -math.sin(yaw), math.cos(yaw)  # left normal
+            # right-most lane: no driving cell just beyond its right edge
+            edge = 0.5 * lw + 0.5
+            if _surface_at(surface, origin, res, x - edge * nx, y - edge * ny) in (
+                DRIVING,
+                JUNCTION,
+            ):
+                continue
+            if what == "parked car":
+                off = p.lane_clearance + hw
+            else:
+                off = 0.5 * lw + hw - p.barrier_intrusion
+            box = np.array([x - off * nx, y - off * ny, yaw, hl, hw])
+            if not _box_cells_ok(box, allowed, origin, res):
+                continue
+            if any(boxes_overlap(box, q, 0.5 * p.spacing) for q in placed):
+                continue
+            if kc.shape[0]:
+                ca, sa = math.cos(yaw), math.sin(yaw)
+                dx, dy = kc[:, 0] - box[0], kc[:, 1] - box[1]
+                lx = np.clip(ca * dx + sa * dy, -hl, hl)
+                ly = np.clip(-sa * dx + ca * dy, -hw, hw)
+                qx = box[0] + ca * lx - sa * ly
+                qy = box[1] + sa * lx + ca * ly
+                if np.any(np.hypot(kc[:, 0] - qx, kc[:, 1] - qy) <= kc[:, 2]):
+                    continue
+            placed.append(box)
+            heights.append(height)
+            break
+        else:
+            raise SpawnError(
+                f"cannot place {what} {count[what]} of {total} at the road side after "
+                f"{p.max_attempts} attempts (no free right-most lane edge outside junctions)"
+            )
+    boxes = np.array(placed, dtype=np.float32).reshape(-1, 5)
+    return boxes, np.array(heights, dtype=np.float32)

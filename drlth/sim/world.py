@@ -1,0 +1,707 @@
+"""The world: E environments of one scenario, stepped together.
+
+State is struct-of-arrays (docs/ARCHITECTURE.md); each control step runs the
+crowd model once (ORCA or social force, at the control period), then the
+physics sub-steps (<= 0.05 s): robot unicycle, pedestrian integration against
+static geometry, vehicles and cyclists (IDM + kinematic bicycle), and the
+robot's collision check at every sub-step. Sensors render on request.
+
+Every environment owns its ``numpy.random.Generator`` (episode layout) and a
+64-bit seed per episode for the counter-based draws inside kernels, so an
+environment's trajectory does not depend on the batch it is stepped in.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drlth.errors import ConfigError, SpawnError
+from drlth.maps import load_town
+from drlth.maps.town import Surface
+from drlth.sim.crowd import build_obstacles, get_crowd_model
+from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
+from drlth.sim.kernels import (
+    integrate_pedestrians,
+    preferred_velocities,
+    robot_collision,
+    unicycle_step,
+    update_pedestrian_goals,
+    wrap_angle,
+)
+from drlth.sim.scenario import (
+    DENSITY_SEGMENT_LENGTH_M,
+    DENSITY_SEGMENT_WIDTH_M,
+    Route,
+    ScenarioConfig,
+    sample_route,
+)
+from drlth.sim.sensors import SensorConfig, SensorRig
+from drlth.sim.sensors.config import Weather
+from drlth.sim.traffic.lanes import LaneGraph
+from drlth.sim.traffic.spawn import spawn_cyclists, spawn_vehicles, write_env
+from drlth.sim.traffic.state import TrafficState, step_traffic
+from drlth.sim.traffic.static import place_static_obstacles
+
+WEATHERS = tuple(w.name.lower() for w in Weather)
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Physics, robot and crowd parameters of the world (SI units)."""
+
+    control_dt: float = 0.1
+    """Decision period [s] (DESIGN.md decision)."""
+    physics_dt: float = 0.05
+    """Largest physics sub-step [s]; collisions are checked at every sub-step."""
+    robot_length: float = 2.2
+    """Robot box length [m] (paper)."""
+    robot_width: float = 1.5
+    """Robot box width [m] (paper)."""
+    robot_height: float = 1.0
+    """Robot height [m], as other agents' sensors would see it."""
+    v_max: float = 2.0
+    """Linear velocity bound [m/s] (paper)."""
+    w_max: float = 1.0
+    """Angular velocity bound [rad/s] (paper)."""
+    ped_radius: tuple[float, float] = (0.25, 0.35)
+    """Uniform range of pedestrian radii [m]."""
+    ped_speed: tuple[float, float] = (0.8, 1.5)
+    """Uniform range of preferred walking speeds [m/s]."""
+    ped_height: float = 1.75
+    """Pedestrian height seen by the camera [m]."""
+    spawn_clearance_m: float = 6.0
+    """No agent spawns closer than this to the robot's start [m]."""
+    subgoal_reach_m: float = 2.0
+    """A subgoal counts as reached within this distance of the robot centre [m]."""
+    goal_reach_m: float = 1.5
+    """The final goal counts as reached within this distance [m]."""
+    time_limit_speed: float = 1.0
+    """Episode time limit = route length / this speed + slack [m/s]."""
+    time_limit_slack_s: float = 30.0
+    """Slack added to the time limit [s]."""
+    weather: str = "sunny"
+    """Weather of every episode, or ``random`` to draw one per episode."""
+    max_spawn_attempts: int = 200
+    """Bounded attempts per agent when placing a scenario."""
+    crowd_params: dict = field(default_factory=dict)
+    """Overrides of the crowd model's parameters (keys of its params dataclass)."""
+
+    def __post_init__(self) -> None:
+        if not (0 < self.physics_dt <= 0.05 + 1e-12):
+            raise ConfigError("world.physics_dt must be in (0, 0.05] s")
+        if not self.control_dt >= self.physics_dt:
+            raise ConfigError("world.control_dt must be >= world.physics_dt")
+        if self.weather not in WEATHERS + ("random",):
+            raise ConfigError(
+                f"unknown weather {self.weather!r}; choose one of {', '.join(WEATHERS)} or random"
+            )
+        for name in ("ped_radius", "ped_speed"):
+            lo, hi = getattr(self, name)
+            if not 0 <= lo <= hi:
+                raise ConfigError(f"world.{name} must be a range 0 <= low <= high")
+        if self.max_spawn_attempts < 1:
+            raise ConfigError("world.max_spawn_attempts must be >= 1")
+
+
+@dataclass
+class StepOutcome:
+    """What one control step produced, per environment [E]."""
+
+    collision: np.ndarray  # int8 class code (see geometry.COLLISION_CLASSES)
+    min_ped_dist: np.ndarray  # [m] smallest surface distance to a pedestrian during the step
+    d_target: np.ndarray  # [m] distance to the step's target after moving
+    switched: np.ndarray  # bool: the subgoal was reached and the next became current
+    d_target_new: np.ndarray  # [m] distance to the new target
+    success: np.ndarray  # bool: the final goal was reached
+    wrong_way: np.ndarray  # bool: heading against the lane direction
+    u: np.ndarray  # [m/s^2] linear acceleration
+
+
+class World:
+    """E environments of one scenario on one town.
+
+    :param scenario: what each episode holds.
+    :param num_envs: E.
+    :param config: physics and robot parameters.
+    :param sensor_config: sensor parameters (``None``: defaults).
+    """
+
+    def __init__(
+        self,
+        scenario: ScenarioConfig,
+        num_envs: int,
+        config: WorldConfig | None = None,
+        sensor_config: SensorConfig | None = None,
+    ) -> None:
+        if num_envs < 1:
+            raise ConfigError(f"num_envs must be >= 1, got {num_envs}")
+        self.scenario = scenario
+        self.config = cfg = config or WorldConfig()
+        self.num_envs = E = int(num_envs)
+        self.town = town = load_town(scenario.town)
+        self.drivable = np.ascontiguousarray(town.drivable, np.uint8)
+        self.walkable = np.ascontiguousarray(town.walkable, np.uint8)
+        self.occluder = np.ascontiguousarray(town.surface == Surface.VOID, np.uint8)
+        self.lane_heading = np.asarray(town.lane_heading, np.float32)
+        self.ox, self.oy = float(town.origin[0]), float(town.origin[1])
+        self.res = float(town.resolution)
+        self.graph = LaneGraph.from_town(town)
+        self.sensor_config = sensor_config or SensorConfig()
+        self.sensors = SensorRig(
+            self.sensor_config, self.drivable, self.occluder, town.origin, town.resolution
+        )
+        model = get_crowd_model(scenario.crowd_model)
+        from drlth.config import load_dataclass
+
+        params = dict(cfg.crowd_params)
+        if "dt" in {f for f in model.params_cls.__dataclass_fields__}:
+            params.setdefault("dt", cfg.control_dt)
+        self.crowd_params = load_dataclass(model.params_cls, params, "world.crowd_params")
+        self.crowd_velocities = model.velocities
+        self.n_sub = max(1, int(math.ceil(cfg.control_dt / cfg.physics_dt - 1e-9)))
+        self.sub_dt = cfg.control_dt / self.n_sub
+
+        Mp, Mc, Mv = scenario.pedestrians, scenario.cyclists, scenario.vehicles
+        Ms = scenario.parked_cars + scenario.barriers
+        f32 = np.float32
+        # robot [E]
+        self.robot_pose = np.zeros((E, 3), np.float64)
+        self.robot_v = np.zeros(E, np.float64)
+        self.robot_w = np.zeros(E, np.float64)
+        # pedestrians [E, Mp]
+        self.ped_pos = np.zeros((E, Mp, 2), f32)
+        self.ped_vel = np.zeros((E, Mp, 2), f32)
+        self.ped_pref = np.zeros((E, Mp, 2), f32)
+        self.ped_radius = np.zeros((E, Mp), f32)
+        self.ped_vpref = np.zeros((E, Mp), f32)
+        self.ped_goal = np.zeros((E, Mp, 2), f32)
+        self.ped_home = np.zeros((E, Mp, 2), f32)
+        self.ped_wander = np.zeros((E, Mp), f32)
+        self.ped_active = np.zeros((E, Mp), bool)
+        self.ped_standing = np.zeros((E, Mp), bool)
+        self.ped_ignore_robot = np.zeros((E, Mp), bool)
+        self.ped_goal_count = np.zeros((E, Mp), np.int64)
+        self.ped_blocked = np.zeros((E, Mp), bool)
+        # vehicles and cyclists
+        self.traffic = TrafficState.empty(E, Mv, Mc)
+        # static obstacles [E, Ms]
+        self.static_box = np.zeros((E, Ms, 5), f32)
+        self.static_height = np.zeros((E, Ms), f32)
+        self.static_active = np.zeros((E, Ms), bool)
+        self.obstacles = build_obstacles(self.static_box, num_envs=E)
+        # episode bookkeeping
+        self.seed = np.zeros(E, np.uint64)
+        self.steps = np.zeros(E, np.int64)
+        self.time = np.zeros(E, np.float64)
+        self.time_limit = np.zeros(E, np.float64)
+        self.weather = np.zeros(E, np.int64)
+        self.routes: list[Route | None] = [None] * E
+        self.subgoal_index = np.zeros(E, np.int64)
+        self.subgoals = np.zeros((E, 0, 2), np.float64)
+        self.n_subgoals = np.zeros(E, np.int64)
+        # sensor primitives (robot excluded)
+        self.discs = np.zeros((E, Mp + Mc, 4), f32)
+        self.boxes = np.zeros((E, Mv + Ms, 6), f32)
+        self._ext_pos = np.zeros((E, 1 + Mv + Mc, 2), f32)
+        self._ext_vel = np.zeros((E, 1 + Mv + Mc, 2), f32)
+        self._ext_radius = np.zeros((E, 1 + Mv + Mc), f32)
+        self._ext_active = np.zeros((E, 1 + Mv + Mc), bool)
+        self._robot_box = np.zeros((E, 1, 6), f32)
+        self._robot_vel = np.zeros((E, 1, 2), f32)
+
+    # ------------------------------------------------------------------ reset
+
+    def reset_env(self, e: int, rng: np.random.Generator) -> None:
+        """Lay out a new episode in environment ``e`` from ``rng``.
+
+        :raises SpawnError: when the scenario cannot be placed (bounded attempts).
+        """
+        cfg, sc = self.config, self.scenario
+        self.seed[e] = np.uint64(rng.integers(0, 2**63 - 1))
+        length = sc.route_length_m * (1.0 + sc.route_spread * float(rng.uniform(-1.0, 1.0)))
+        route = sample_route(self.town, rng, length, sc.subgoal_spacing_m, cfg.max_spawn_attempts)
+        self.routes[e] = route
+        start = route.points[0]
+        self.robot_pose[e] = (start[0], start[1], route.yaw[0])
+        self.robot_v[e] = 0.0
+        self.robot_w[e] = 0.0
+        G = len(route.subgoals)
+        if G > self.subgoals.shape[1]:
+            grown = np.zeros((self.num_envs, G, 2), np.float64)
+            grown[:, : self.subgoals.shape[1]] = self.subgoals
+            self.subgoals = grown
+        self.subgoals[e, :G] = route.subgoals
+        self.n_subgoals[e] = G
+        self.subgoal_index[e] = 0
+        self.steps[e] = 0
+        self.time[e] = 0.0
+        self.time_limit[e] = route.length / cfg.time_limit_speed + cfg.time_limit_slack_s
+        if cfg.weather == "random":
+            self.weather[e] = int(rng.integers(len(WEATHERS)))
+        else:
+            self.weather[e] = WEATHERS.index(cfg.weather)
+        keep = [(start[0], start[1], cfg.spawn_clearance_m), (*route.points[-1], 3.0)]
+        self._place_static(e, rng, route, keep)
+        self._place_traffic(e, rng, keep)
+        self._place_pedestrians(e, rng, route)
+
+    def _place_static(self, e, rng, route: Route, keep) -> None:
+        sc, cfg = self.scenario, self.config
+        self.static_active[e] = False
+        n = sc.parked_cars + sc.barriers
+        if n:
+            boxes, heights = place_static_obstacles(
+                self.town,
+                rng,
+                sc.parked_cars,
+                sc.barriers,
+                keep_clear=list(keep) + [(p[0], p[1], 1.2) for p in route.points[::2]],
+            )
+            self.static_box[e, :n] = boxes
+            self.static_height[e, :n] = heights
+            self.static_active[e, :n] = True
+        # the crowd model's obstacle polygons for this env only
+        sub = self.static_box[e : e + 1].copy()
+        sub[0, ~self.static_active[e]] = 0.0
+        single = build_obstacles(sub[:, self.static_active[e]], num_envs=1)
+        if single.capacity > self.obstacles.capacity:
+            boxes = self.static_box.copy()
+            boxes[~self.static_active] = 0.0
+            rows = [
+                build_obstacles(boxes[i : i + 1][:, self.static_active[i]], num_envs=1)
+                for i in range(self.num_envs)
+            ]
+            cap = max(r.capacity for r in rows) * 2
+            self.obstacles = _stack_obstacles(rows, cap)
+        else:
+            _copy_obstacle_row(self.obstacles, e, single)
+
+    def _place_traffic(self, e, rng, keep) -> None:
+        sc, cfg = self.scenario, self.config
+        veh = cyc = None
+        if sc.vehicles:
+            veh = spawn_vehicles(
+                self.graph, rng, sc.vehicles, keep_clear=keep, max_attempts=cfg.max_spawn_attempts
+            )
+        if sc.cyclists:
+            kc = list(keep)
+            if veh is not None:
+                kc += [(p[0], p[1], 3.0) for p in veh.pos]
+            cyc = spawn_cyclists(
+                self.graph, rng, sc.cyclists, keep_clear=kc, max_attempts=cfg.max_spawn_attempts
+            )
+        write_env(self.traffic, e, int(rng.integers(0, 2**63 - 1)), veh, cyc, initial_speed=0.5)
+        # static obstacles must not overlap moving traffic at spawn: drop such statics
+        if veh is not None and self.static_active[e].any():
+            for j in np.nonzero(self.static_active[e])[0]:
+                b = self.static_box[e, j]
+                d = np.hypot(veh.pos[:, 0] - b[0], veh.pos[:, 1] - b[1])
+                if np.any(d < b[3] + 3.0):
+                    self.static_active[e, j] = False
+
+    def _place_pedestrians(self, e, rng, route: Route) -> None:
+        sc, cfg = self.scenario, self.config
+        M = sc.pedestrians
+        self.ped_active[e] = False
+        self.ped_vel[e] = 0.0
+        if M == 0:
+            return
+        start = route.points[0]
+        pts = route.points
+        normals = np.stack([-np.sin(route.yaw), np.cos(route.yaw)], axis=1)
+        n_route = int(round(sc.ped_on_route_fraction * M))
+        placed: list[tuple[float, float, float]] = []
+        statics = self.static_box[e, self.static_active[e]]
+        seg_lo = min(10.0, max(0.0, route.length - DENSITY_SEGMENT_LENGTH_M))
+        for i in range(M):
+            r = float(rng.uniform(*cfg.ped_radius))
+            for _attempt in range(cfg.max_spawn_attempts):
+                if sc.density is not None:
+                    # the sweep's 30 m x 8 m segment, centred on the road centre line
+                    k = int(min(len(pts) - 1, seg_lo + rng.uniform(0, DENSITY_SEGMENT_LENGTH_M)))
+                    half_lane = 0.5 * float(np.median(self.town.lane_width))
+                    lat = half_lane + rng.uniform(-0.5, 0.5) * DENSITY_SEGMENT_WIDTH_M
+                    p = pts[k] + lat * normals[k]
+                elif i < n_route:
+                    k = int(rng.integers(min(len(pts) - 1, 12), len(pts)))
+                    p = pts[k] + rng.uniform(-6.0, 6.0) * normals[k]
+                else:
+                    k = int(rng.integers(len(pts)))
+                    ang = rng.uniform(0, 2 * np.pi)
+                    p = pts[k] + rng.uniform(3.0, 20.0) * np.array([np.cos(ang), np.sin(ang)])
+                if np.hypot(p[0] - start[0], p[1] - start[1]) < cfg.spawn_clearance_m:
+                    continue
+                if not self._disc_free(e, p, r, statics, placed):
+                    continue
+                break
+            else:
+                raise SpawnError(
+                    f"could not place pedestrian {i + 1} of {M} on {sc.town} after "
+                    f"{cfg.max_spawn_attempts} attempts: the crowd does not fit the area"
+                )
+            placed.append((p[0], p[1], r))
+            self.ped_pos[e, i] = p
+            self.ped_home[e, i] = p
+            self.ped_radius[e, i] = r
+            standing = rng.random() < sc.ped_standing_fraction
+            self.ped_standing[e, i] = standing
+            self.ped_vpref[e, i] = 0.0 if standing else rng.uniform(*cfg.ped_speed)
+            self.ped_ignore_robot[e, i] = rng.random() < sc.ped_ignore_robot_fraction
+            self.ped_wander[e, i] = (
+                min(sc.ped_wander_radius_m, 4.0)
+                if sc.density is not None
+                else sc.ped_wander_radius_m
+            )
+            self.ped_goal[e, i] = p
+            self.ped_active[e, i] = True
+        self.ped_goal_count[e] = 0
+        # first goals: force a goal draw for everyone
+        self.ped_blocked[e] = True
+        self._update_goals(np.arange(e, e + 1))
+        self.ped_blocked[e] = False
+
+    def _disc_free(self, e, p, r, statics, placed) -> bool:
+        from drlth.sim.geometry import disc_allowed, disc_box_distance
+
+        if not disc_allowed(p[0], p[1], r, self.walkable, self.ox, self.oy, self.res):
+            return False
+        for b in statics:
+            if disc_box_distance(p[0], p[1], r + 0.1, b[0], b[1], b[2], b[3], b[4]) < 0.0:
+                return False
+        for q in placed:
+            if (p[0] - q[0]) ** 2 + (p[1] - q[1]) ** 2 < (r + q[2] + 0.1) ** 2:
+                return False
+        tr = self.traffic
+        for k in range(tr.veh_pos.shape[1]):
+            if tr.veh_active[e, k]:
+                if np.hypot(*(tr.veh_pos[e, k] - p)) < 3.0 + r:
+                    return False
+        return True
+
+    # ------------------------------------------------------------------ step
+
+    def _update_goals(self, envs: np.ndarray | None = None) -> None:
+        update_pedestrian_goals(
+            self.ped_pos,
+            self.ped_goal,
+            self.ped_home,
+            self.ped_wander,
+            self.ped_active,
+            self.ped_standing,
+            self.ped_blocked,
+            self.ped_goal_count,
+            self.seed,
+            self.walkable,
+            self.ox,
+            self.oy,
+            self.res,
+            0.5,
+        )
+
+    def _crowd(self) -> None:
+        tr = self.traffic
+        Mv = tr.veh_pos.shape[1]
+        preferred_velocities(
+            self.ped_pos,
+            self.ped_goal,
+            self.ped_vpref,
+            self.ped_active,
+            self.ped_standing,
+            self.ped_pref,
+            1.0,
+        )
+        ep, ev, er, ea = self._ext_pos, self._ext_vel, self._ext_radius, self._ext_active
+        ep[:, 0] = self.robot_pose[:, :2]
+        yaw = self.robot_pose[:, 2]
+        ev[:, 0, 0] = self.robot_v * np.cos(yaw)
+        ev[:, 0, 1] = self.robot_v * np.sin(yaw)
+        er[:, 0] = 0.5 * math.hypot(self.config.robot_length, self.config.robot_width)
+        ea[:, 0] = True
+        ep[:, 1 : 1 + Mv] = tr.veh_pos
+        ev[:, 1 : 1 + Mv] = tr.vehicle_velocity()
+        er[:, 1 : 1 + Mv] = 0.5 * tr.veh_length
+        ea[:, 1 : 1 + Mv] = tr.veh_active
+        ep[:, 1 + Mv :] = tr.cyc_pos
+        ev[:, 1 + Mv :] = tr.cyclist_velocity()
+        er[:, 1 + Mv :] = tr.cyc_radius
+        ea[:, 1 + Mv :] = tr.cyc_active
+        self.crowd_velocities(
+            self.ped_pos,
+            self.ped_vel,
+            self.ped_pref,
+            self.ped_radius,
+            np.maximum(self.ped_vpref, 0.3).astype(np.float32),
+            self.ped_active,
+            self.crowd_params,
+            obstacles=self.obstacles,
+            ext_pos=ep,
+            ext_vel=ev,
+            ext_radius=er,
+            ext_active=ea,
+            ped_ignore_robot=self.ped_ignore_robot,
+            out=self.ped_vel,
+        )
+
+    def _pack_primitives(self) -> None:
+        """Fill the sensor discs and boxes (robot excluded) from the state."""
+        Mp = self.ped_pos.shape[1]
+        tr = self.traffic
+        d = self.discs
+        d[:, :Mp, 0:2] = self.ped_pos
+        d[:, :Mp, 2] = np.where(self.ped_active, self.ped_radius, 0.0)
+        d[:, :Mp, 3] = self.config.ped_height
+        d[:, Mp:] = tr.cyclist_discs()
+        Mv = tr.veh_pos.shape[1]
+        b = self.boxes
+        b[:, :Mv] = tr.vehicle_boxes()
+        b[:, Mv:, 0:5] = self.static_box
+        b[:, Mv:, 3] = np.where(self.static_active, self.static_box[:, :, 3], 0.0)
+        b[:, Mv:, 4] = np.where(self.static_active, self.static_box[:, :, 4], 0.0)
+        b[:, Mv:, 5] = self.static_height
+
+    def step(self, action: np.ndarray) -> StepOutcome:
+        """Advance every environment by one control period with commands ``action`` [E, 2].
+
+        ``action`` must already be inside the bounds (the env clips and reports).
+        """
+        cfg = self.config
+        E = self.num_envs
+        v_cmd = action[:, 0].astype(np.float64)
+        w_cmd = action[:, 1].astype(np.float64)
+        u = (v_cmd - self.robot_v) / cfg.control_dt
+        self.robot_v[:] = v_cmd
+        self.robot_w[:] = w_cmd
+        self._crowd()
+        collision = np.zeros(E, np.int8)
+        min_ped = np.full(E, np.inf)
+        hl, hw = 0.5 * cfg.robot_length, 0.5 * cfg.robot_width
+        tr = self.traffic
+        rb, rv = self._robot_box, self._robot_vel
+        self.ped_blocked[:] = False
+        for _ in range(self.n_sub):
+            for e in range(E):
+                x, y, yaw = self.robot_pose[e]
+                self.robot_pose[e] = unicycle_step(x, y, yaw, v_cmd[e], w_cmd[e], self.sub_dt)
+            integrate_pedestrians(
+                self.ped_pos,
+                self.ped_vel,
+                self.ped_radius,
+                self.ped_active,
+                self.ped_blocked,
+                self.static_box,
+                self.static_active,
+                self.walkable,
+                self.ox,
+                self.oy,
+                self.res,
+                self.sub_dt,
+            )
+            self._pack_primitives()
+            rb[:, 0, 0:3] = self.robot_pose
+            rb[:, 0, 3] = hl
+            rb[:, 0, 4] = hw
+            rb[:, 0, 5] = cfg.robot_height
+            rv[:, 0, 0] = v_cmd * np.cos(self.robot_pose[:, 2])
+            rv[:, 0, 1] = v_cmd * np.sin(self.robot_pose[:, 2])
+            Mv = tr.veh_pos.shape[1]
+            step_traffic(
+                self.graph,
+                tr,
+                self.sub_dt,
+                boxes=np.concatenate([rb, self.boxes[:, Mv:]], axis=1),
+                discs=self.discs[:, : self.ped_pos.shape[1]],
+                box_vel=np.concatenate(
+                    [rv, np.zeros((E, self.boxes.shape[1] - Mv, 2), np.float32)], 1
+                ),
+                disc_vel=self.ped_vel,
+            )
+            for e in range(E):
+                if collision[e] != NO_COLLISION:
+                    continue
+                code, dmin = robot_collision(
+                    self.robot_pose[e],
+                    hl,
+                    hw,
+                    self.ped_pos[e],
+                    self.ped_radius[e],
+                    self.ped_active[e],
+                    tr.cyc_pos[e],
+                    tr.cyc_radius[e],
+                    tr.cyc_active[e],
+                    tr.veh_pos[e],
+                    tr.veh_yaw[e],
+                    tr.veh_length[e],
+                    tr.veh_width[e],
+                    tr.veh_active[e],
+                    self.static_box[e],
+                    self.static_active[e],
+                    self.drivable,
+                    self.ox,
+                    self.oy,
+                    self.res,
+                )
+                collision[e] = code
+                min_ped[e] = min(min_ped[e], dmin)
+        self._update_goals()
+        self._pack_primitives()
+        self.steps += 1
+        self.time += cfg.control_dt
+        # route progress
+        idx = self.subgoal_index
+        target = self.subgoals[np.arange(E), idx]
+        d_target = np.hypot(
+            target[:, 0] - self.robot_pose[:, 0], target[:, 1] - self.robot_pose[:, 1]
+        )
+        last = idx >= self.n_subgoals - 1
+        success = last & (d_target < cfg.goal_reach_m) & (collision == NO_COLLISION)
+        switched = (~last) & (d_target < cfg.subgoal_reach_m)
+        self.subgoal_index = np.where(switched, idx + 1, idx)
+        new_target = self.subgoals[np.arange(E), self.subgoal_index]
+        d_new = np.hypot(
+            new_target[:, 0] - self.robot_pose[:, 0], new_target[:, 1] - self.robot_pose[:, 1]
+        )
+        return StepOutcome(
+            collision=collision,
+            min_ped_dist=min_ped,
+            d_target=d_target,
+            switched=switched,
+            d_target_new=d_new,
+            success=success,
+            wrong_way=self.wrong_way(),
+            u=u,
+        )
+
+    # ------------------------------------------------------------------ queries
+
+    def wrong_way(self) -> np.ndarray:
+        """[E] bool: the robot heads more than 90 deg away from the lane direction under it."""
+        col = np.floor((self.robot_pose[:, 0] - self.ox) / self.res).astype(np.int64)
+        row = np.floor((self.robot_pose[:, 1] - self.oy) / self.res).astype(np.int64)
+        ny, nx = self.lane_heading.shape
+        inside = (row >= 0) & (row < ny) & (col >= 0) & (col < nx)
+        h = np.full(self.num_envs, np.nan, np.float32)
+        h[inside] = self.lane_heading[row[inside], col[inside]]
+        diff = np.cos(self.robot_pose[:, 2] - h.astype(np.float64))
+        return np.nan_to_num(diff, nan=1.0) < 0.0
+
+    def goal_robot_frame(self) -> np.ndarray:
+        """[E, 3] current subgoal as (distance, cos bearing, sin bearing) in the robot frame."""
+        E = self.num_envs
+        target = self.subgoals[np.arange(E), self.subgoal_index]
+        dx = target[:, 0] - self.robot_pose[:, 0]
+        dy = target[:, 1] - self.robot_pose[:, 1]
+        d = np.hypot(dx, dy)
+        bearing = np.arctan2(dy, dx) - self.robot_pose[:, 2]
+        return np.stack([d, np.cos(bearing), np.sin(bearing)], axis=1).astype(np.float32)
+
+    def goal_world(self) -> np.ndarray:
+        """[E, 2] current subgoal in the world frame."""
+        return self.subgoals[np.arange(self.num_envs), self.subgoal_index].copy()
+
+    def sense(self, fpv: np.ndarray, bev: np.ndarray, ranges: np.ndarray) -> None:
+        """Render every env's sensors into the given buffers [E, 84, 84], [E, 64, 64], [E, R]."""
+        self.sensors.observe(
+            self.robot_pose,
+            self.discs,
+            self.boxes,
+            self.weather,
+            self.seed,
+            self.steps,
+            out=(fpv, bev, ranges),
+        )
+
+    def agents_robot_frame(self, k: int = 32, radius: float = 15.0) -> np.ndarray:
+        """[E, k, 7] nearest agents within ``radius``: px, py, vx, vy, r, class, valid (robot frame)."""
+        E = self.num_envs
+        tr = self.traffic
+        out = np.zeros((E, k, 7), np.float32)
+        pos = np.concatenate(
+            [self.ped_pos, tr.cyc_pos, tr.veh_pos, self.static_box[:, :, :2]], axis=1
+        ).astype(np.float64)
+        vel = np.concatenate(
+            [
+                self.ped_vel,
+                tr.cyclist_velocity(),
+                tr.vehicle_velocity(),
+                np.zeros(self.static_box.shape[:2] + (2,), np.float32),
+            ],
+            axis=1,
+        ).astype(np.float64)
+        rad = np.concatenate(
+            [
+                self.ped_radius,
+                tr.cyc_radius,
+                0.5 * np.hypot(tr.veh_length, tr.veh_width),
+                np.hypot(self.static_box[:, :, 3], self.static_box[:, :, 4]),
+            ],
+            axis=1,
+        )
+        cls = np.concatenate(
+            [
+                np.full(self.ped_radius.shape, 1.0),
+                np.full(tr.cyc_radius.shape, 2.0),
+                np.full(tr.veh_length.shape, 3.0),
+                np.full(self.static_height.shape, 4.0),
+            ],
+            axis=1,
+        )
+        act = np.concatenate([self.ped_active, tr.cyc_active, tr.veh_active, self.static_active], 1)
+        c = np.cos(self.robot_pose[:, 2])[:, None]
+        s = np.sin(self.robot_pose[:, 2])[:, None]
+        dx = pos[:, :, 0] - self.robot_pose[:, None, 0]
+        dy = pos[:, :, 1] - self.robot_pose[:, None, 1]
+        px, py = c * dx + s * dy, -s * dx + c * dy
+        vx, vy = c * vel[:, :, 0] + s * vel[:, :, 1], -s * vel[:, :, 0] + c * vel[:, :, 1]
+        dist = np.where(act, np.hypot(dx, dy), np.inf)
+        dist = np.where(dist <= radius, dist, np.inf)
+        order = np.argsort(dist, axis=1, kind="stable")[:, :k]
+        rows = np.arange(E)[:, None]
+        n = min(k, order.shape[1])
+        sel = order[:, :n]
+        valid = np.isfinite(dist[rows, sel])
+        for j, arr in enumerate((px, py, vx, vy, rad, cls)):
+            out[:, :n, j] = np.where(valid, arr[rows, sel], 0.0)
+        out[:, :n, 6] = valid
+        return out
+
+    def collision_name(self, code: int) -> str:
+        """Name of a collision class code."""
+        return COLLISION_CLASSES[int(code)]
+
+
+def _copy_obstacle_row(dst, e: int, src) -> None:
+    n = int(src.count[0])
+    for name in ("point", "direction", "next", "prev", "convex", "polygon", "closed"):
+        a = getattr(dst, name)
+        a[e] = 0
+        a[e, :n] = getattr(src, name)[0, :n]
+    for name in ("tree_edge", "tree_left", "tree_right"):
+        a = getattr(dst, name)
+        a[e] = -1
+        a[e, :n] = getattr(src, name)[0, :n]
+    dst.count[e] = n
+
+
+def _stack_obstacles(rows, cap: int):
+    from drlth.sim.crowd.obstacles import ObstacleSet
+
+    E = len(rows)
+    out = ObstacleSet(
+        np.zeros((E, cap, 2), np.float32),
+        np.zeros((E, cap, 2), np.float32),
+        np.zeros((E, cap), np.int32),
+        np.zeros((E, cap), np.int32),
+        np.zeros((E, cap), np.bool_),
+        np.zeros((E, cap), np.int32),
+        np.zeros((E, cap), np.bool_),
+        np.zeros(E, np.int32),
+        np.full((E, cap), -1, np.int32),
+        np.full((E, cap), -1, np.int32),
+        np.full((E, cap), -1, np.int32),
+    )
+    for e, r in enumerate(rows):
+        _copy_obstacle_row(out, e, r)
+    return out
