@@ -67,7 +67,7 @@ def robot_collision(
     oy: float,
     res: float,
 ):
-    """Collision class of the robot box at ``pose`` and the surface distance to the nearest pedestrian.
+    """Collision class of the robot box at ``pose`` and its distance to the nearest pedestrian.
 
     Precedence when several overlap: pedestrian, cyclist, vehicle, static, off-road.
     Returns ``(class_code, min_ped_dist)``; min_ped_dist is inf without pedestrians.
@@ -244,3 +244,55 @@ def preferred_velocities(
             speed = ped_vpref[e, i] * min(1.0, d / slow_radius)
             out[e, i, 0] = dx / d * speed
             out[e, i, 1] = dy / d * speed
+
+
+@njit(cache=True)
+def robot_substep(
+    pose: np.ndarray,  # [E, 3] in/out
+    v: np.ndarray,  # [E]
+    w: np.ndarray,  # [E]
+    dt: float,
+    hl: float,
+    hw: float,
+    ped_pos: np.ndarray,  # [E, Mp, 2]
+    ped_radius: np.ndarray,
+    ped_active: np.ndarray,
+    cyc_pos: np.ndarray,  # [E, Mc, 2]
+    cyc_radius: np.ndarray,
+    cyc_active: np.ndarray,
+    veh_pos: np.ndarray,  # [E, Mv, 2]
+    veh_yaw: np.ndarray,
+    veh_length: np.ndarray,
+    veh_width: np.ndarray,
+    veh_active: np.ndarray,
+    static_box: np.ndarray,  # [E, Ms, 5]
+    static_active: np.ndarray,
+    drivable: np.ndarray,
+    ox: float,
+    oy: float,
+    res: float,
+    collision: np.ndarray,  # [E] int8 in/out: first collision of the control step
+    min_ped: np.ndarray,  # [E] float64 in/out
+) -> None:
+    """Move every robot by one physics sub-step and record its first collision.
+
+    Environments that already collided during this control step keep their
+    first collision class; the robot still moves (the env ends the episode).
+    """
+    for e in range(pose.shape[0]):
+        x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
+        pose[e, 0] = x
+        pose[e, 1] = y
+        pose[e, 2] = wrap_angle(yaw)
+        code, dmin = robot_collision(
+            pose[e], hl, hw,
+            ped_pos[e], ped_radius[e], ped_active[e],
+            cyc_pos[e], cyc_radius[e], cyc_active[e],
+            veh_pos[e], veh_yaw[e], veh_length[e], veh_width[e], veh_active[e],
+            static_box[e], static_active[e],
+            drivable, ox, oy, res,
+        )  # fmt: skip
+        if collision[e] == NO_COLLISION:
+            collision[e] = code
+        if dmin < min_ped[e]:
+            min_ped[e] = dmin

@@ -26,10 +26,8 @@ from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
 from drlth.sim.kernels import (
     integrate_pedestrians,
     preferred_velocities,
-    robot_collision,
-    unicycle_step,
+    robot_substep,
     update_pedestrian_goals,
-    wrap_angle,
 )
 from drlth.sim.scenario import (
     DENSITY_SEGMENT_LENGTH_M,
@@ -249,7 +247,7 @@ class World:
         self._place_pedestrians(e, rng, route)
 
     def _place_static(self, e, rng, route: Route, keep) -> None:
-        sc, cfg = self.scenario, self.config
+        sc = self.scenario
         self.static_active[e] = False
         n = sc.parked_cars + sc.barriers
         if n:
@@ -282,6 +280,10 @@ class World:
     def _place_traffic(self, e, rng, keep) -> None:
         sc, cfg = self.scenario, self.config
         veh = cyc = None
+        act = self.static_active[e]
+        keep = list(keep) + [
+            (b[0], b[1], float(np.hypot(b[3], b[4])) + 0.5) for b in self.static_box[e, act]
+        ]
         if sc.vehicles:
             veh = spawn_vehicles(
                 self.graph, rng, sc.vehicles, keep_clear=keep, max_attempts=cfg.max_spawn_attempts
@@ -482,9 +484,6 @@ class World:
         rb, rv = self._robot_box, self._robot_vel
         self.ped_blocked[:] = False
         for _ in range(self.n_sub):
-            for e in range(E):
-                x, y, yaw = self.robot_pose[e]
-                self.robot_pose[e] = unicycle_step(x, y, yaw, v_cmd[e], w_cmd[e], self.sub_dt)
             integrate_pedestrians(
                 self.ped_pos,
                 self.ped_vel,
@@ -518,33 +517,14 @@ class World:
                 ),
                 disc_vel=self.ped_vel,
             )
-            for e in range(E):
-                if collision[e] != NO_COLLISION:
-                    continue
-                code, dmin = robot_collision(
-                    self.robot_pose[e],
-                    hl,
-                    hw,
-                    self.ped_pos[e],
-                    self.ped_radius[e],
-                    self.ped_active[e],
-                    tr.cyc_pos[e],
-                    tr.cyc_radius[e],
-                    tr.cyc_active[e],
-                    tr.veh_pos[e],
-                    tr.veh_yaw[e],
-                    tr.veh_length[e],
-                    tr.veh_width[e],
-                    tr.veh_active[e],
-                    self.static_box[e],
-                    self.static_active[e],
-                    self.drivable,
-                    self.ox,
-                    self.oy,
-                    self.res,
-                )
-                collision[e] = code
-                min_ped[e] = min(min_ped[e], dmin)
+            robot_substep(
+                self.robot_pose, v_cmd, w_cmd, self.sub_dt, hl, hw,
+                self.ped_pos, self.ped_radius, self.ped_active,
+                tr.cyc_pos, tr.cyc_radius, tr.cyc_active,
+                tr.veh_pos, tr.veh_yaw, tr.veh_length, tr.veh_width, tr.veh_active,
+                self.static_box, self.static_active,
+                self.drivable, self.ox, self.oy, self.res, collision, min_ped,
+            )  # fmt: skip
         self._update_goals()
         self._pack_primitives()
         self.steps += 1
@@ -614,7 +594,10 @@ class World:
         )
 
     def agents_robot_frame(self, k: int = 32, radius: float = 15.0) -> np.ndarray:
-        """[E, k, 7] nearest agents within ``radius``: px, py, vx, vy, r, class, valid (robot frame)."""
+        """[E, k, 7] nearest agents within ``radius`` in the robot frame.
+
+        Columns: px, py, vx, vy, radius, class (1 ped, 2 cyclist, 3 vehicle, 4 static), valid.
+        """
         E = self.num_envs
         tr = self.traffic
         out = np.zeros((E, k, 7), np.float32)

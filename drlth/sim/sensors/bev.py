@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from drlth.sim.rng import uniform
+from drlth.sim.sensors.noise import draw, stream_key
 
 STREAM_BEV_FLIP = 6
 
@@ -39,9 +39,11 @@ class BevTables:
     """float64 [S*S] distance from the robot centre [m]"""
     beam: np.ndarray
     """int32 [S*S] index of the LiDAR beam nearest the cell's azimuth"""
+    inner: np.ndarray
+    """int32 [N] flat indices of the cells closer than the LiDAR range"""
 
 
-def bev_tables(size: int, cell: float, beams: int) -> BevTables:
+def bev_tables(size: int, cell: float, beams: int, max_range: float) -> BevTables:
     """Precompute the per-cell tables of a ``size`` x ``size`` BEV map."""
     idx = np.arange(size, dtype=np.float64)
     xs = (size / 2 - 0.5 - idx) * cell  # [S] by row
@@ -50,19 +52,21 @@ def bev_tables(size: int, cell: float, beams: int) -> BevTables:
     y = np.tile(ys, size)
     ang = np.arctan2(y, x)
     beam = np.rint(ang / (2 * math.pi / beams)).astype(np.int64) % beams
-    return BevTables(x=x, y=y, dist=np.hypot(x, y), beam=beam.astype(np.int32))
+    dist = np.hypot(x, y)
+    inner = np.flatnonzero(dist < max_range).astype(np.int32)
+    return BevTables(x=x, y=y, dist=dist, beam=beam.astype(np.int32), inner=inner)
 
 
 @njit(cache=True)
 def bev_render(
-    x, y, yaw, discs, boxes, vis, bx, by, bdist, bbeam, size, cell, code, ox, oy, res, out
+    x, y, yaw, discs, boxes, vis, bx, by, bdist, bbeam, inner, size, cell, code, ox, oy, res, out
 ):
     """BEV map of one environment (clean), written into ``out``.
 
     :param x, y, yaw: robot pose (world frame).
     :param discs: [Md, 4]; boxes: [Mb, 6] (see ARCHITECTURE.md).
     :param vis: float32 [R] per-beam visible range [m] (LiDAR ranges after weather).
-    :param bx, by, bdist, bbeam: tables from :func:`bev_tables`.
+    :param bx, by, bdist, bbeam, inner: tables from :func:`bev_tables`.
     :param code: uint8 [Y, X] packed map codes (bit 0 drivable, bit 1 occluder).
     :param out: uint8 [S, S].
     """
@@ -70,17 +74,16 @@ def bev_render(
     c = math.cos(yaw)
     s = math.sin(yaw)
     inv = 1.0 / res
-    n = size * size
-    for p in range(n):
-        v = 0
+    out[:] = 0
+    for q in range(inner.shape[0]):
+        p = inner[q]
         if bdist[p] < vis[bbeam[p]]:
             wx = x + c * bx[p] - s * by[p]
             wy = y + s * bx[p] + c * by[p]
             col = int(math.floor((wx - ox) * inv))
             row = int(math.floor((wy - oy) * inv))
             if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
-                v = 1
-        out[p // size, p % size] = v
+                out[p // size, p % size] = 1
     half = size / 2 - 0.5
     invc = 1.0 / cell
     for i in range(discs.shape[0]):
@@ -152,8 +155,9 @@ def bev_flip(out, flip, seed, step):
     if flip <= 0.0:
         return
     size = out.shape[1]
+    key = stream_key(seed, step, STREAM_BEV_FLIP)
     for p in range(out.shape[0] * size):
-        if uniform(seed, step, STREAM_BEV_FLIP, p) < flip:
+        if draw(key, p) < flip:
             i = p // size
             j = p % size
             out[i, j] = 1 - out[i, j]

@@ -34,8 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from drlth.sim.rng import uniform
 from drlth.sim.sensors.lidar import slab_2d
+from drlth.sim.sensors.noise import draw, stream_key
 from drlth.sim.sensors.raster import trace_occluders
 
 STREAM_CAM_MISS = 1
@@ -61,6 +61,8 @@ class CameraTables:
     """float64 [H*W] horizontal distance camera -> ground point [m]"""
     ray: np.ndarray
     """int32 [H*W] index of the nearest occluder ray"""
+    pix: np.ndarray
+    """int32 [N] flat indices of the valid pixels (the only ones that can be 1)"""
     ray_c: np.ndarray
     """float64 [K] robot-frame directions of the occluder rays"""
     ray_s: np.ndarray
@@ -112,6 +114,7 @@ def camera_tables(
         tg=np.where(valid, tg, 0.0),
         s=np.where(valid, s, 0.0),
         ray=ray,
+        pix=np.flatnonzero(valid).astype(np.int32),
         ray_c=np.cos(ray_a),
         ray_s=np.sin(ray_a),
         focal=f,
@@ -141,6 +144,7 @@ def fpv_render(
     ttg,
     ts,
     tray,
+    pix,
     ray_c,
     ray_s,
     code,
@@ -156,7 +160,8 @@ def fpv_render(
     :param x, y, yaw: robot pose (world frame).
     :param discs: [Md, 4]; boxes: [Mb, 6].
     :param cam_x, cam_y, cam_h: camera mount [m] in the robot frame.
-    :param valid..tray: per-pixel tables; ray_c, ray_s: occluder rays (robot frame).
+    :param valid..tray: per-pixel tables; pix: valid pixel list; ray_c, ray_s: occluder
+        rays (robot frame).
     :param occ: float64 [K] scratch: distance to the first occluder per ray [m].
     :param out: uint8 [H, W].
     """
@@ -174,18 +179,17 @@ def fpv_render(
     for k in range(ray_c.shape[0]):
         wdx = c * ray_c[k] - s * ray_s[k]
         wdy = s * ray_c[k] + c * ray_s[k]
-        occ[k] = trace_occluders(gx0, gy0, wdx, wdy, tmax, code, clear) * res
-    n = hh * ww
-    for p in range(n):
-        v = 0
-        if valid[p] != 0 and ts[p] < occ[tray[p]]:
+        occ[k] = trace_occluders(gx0, gy0, wdx, wdy, tmax, clear) * res
+    out[:] = 0
+    for q in range(pix.shape[0]):
+        p = pix[q]
+        if ts[p] < occ[tray[p]]:
             wx = x + c * tgx[p] - s * tgy[p]
             wy = y + s * tgx[p] + c * tgy[p]
             col = int(math.floor((wx - ox) * inv))
             row = int(math.floor((wy - oy) * inv))
             if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
-                v = 1
-        out[p // ww, p % ww] = v
+                out[p // ww, p % ww] = 1
     cp = math.cos(pitch)
     sp = math.sin(pitch)
     for i in range(discs.shape[0]):
@@ -320,24 +324,24 @@ def _bbox(qx, qy, ex, ey, hgt, cam_h, cp, sp, focal, ww, hh):
 
 
 @njit(cache=True)
-def fpv_weather(out, ts, miss_max, miss_start, miss_scale, flip, seed, step):
-    """Camera perception errors: distance-dependent misses, then label flips."""
+def fpv_weather(out, pix, p_miss, flip, seed, step):
+    """Camera perception errors: distance-dependent misses, then label flips.
+
+    :param pix: int32 [N] valid pixels (the only ones that can be 1).
+    :param p_miss: float64 [H*W] miss probability of each pixel for this weather
+        (precomputed from its ground distance, see ``config.camera_miss_probability``).
+    """
     hh, ww = out.shape
-    if miss_max > 0.0:
-        for p in range(hh * ww):
-            i = p // ww
-            j = p % ww
-            if out[i, j] == 0:
-                continue
-            e = ts[p] - miss_start
-            if e <= 0.0:
-                continue
-            pm = miss_max * (1.0 - math.exp(-e / miss_scale))
-            if uniform(seed, step, STREAM_CAM_MISS, p) < pm:
-                out[i, j] = 0
+    key = stream_key(seed, step, STREAM_CAM_MISS)
+    for q in range(pix.shape[0]):
+        p = pix[q]
+        pm = p_miss[p]
+        if pm > 0.0 and out[p // ww, p % ww] == 1 and draw(key, p) < pm:
+            out[p // ww, p % ww] = 0
     if flip > 0.0:
+        key = stream_key(seed, step, STREAM_CAM_FLIP)
         for p in range(hh * ww):
-            if uniform(seed, step, STREAM_CAM_FLIP, p) < flip:
+            if draw(key, p) < flip:
                 i = p // ww
                 j = p % ww
                 out[i, j] = 1 - out[i, j]

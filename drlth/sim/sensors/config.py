@@ -220,7 +220,9 @@ def camera_miss_probability(table: np.ndarray, weather: int, s: np.ndarray) -> n
     """
     row = table[weather]
     s = np.asarray(s, np.float64)
-    return row[P_MISS_MAX] * (1.0 - np.exp(-np.maximum(s - row[P_MISS_START], 0.0) / row[P_MISS_SCALE]))
+    return row[P_MISS_MAX] * (
+        1.0 - np.exp(-np.maximum(s - row[P_MISS_START], 0.0) / row[P_MISS_SCALE])
+    )
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from drlth.sim.rng import uniform
+from drlth.sim.sensors.noise import draw, stream_key
 from drlth.sim.sensors.raster import trace_occluders
 
 _TWO_PI = 2.0 * math.pi
@@ -60,9 +60,7 @@ def slab_2d(ox, oy, dx, dy, hl, hw):
 
 
 @njit(cache=True)
-def lidar_scan(
-    x, y, yaw, discs, boxes, dir_c, dir_s, max_range, code, clear, ox, oy, res, out
-):
+def lidar_scan(x, y, yaw, discs, boxes, dir_c, dir_s, max_range, clear, ox, oy, res, out):
     """Ranges of one environment, written into ``out``.
 
     :param x, y, yaw: robot pose (world frame) [m, m, rad].
@@ -70,7 +68,7 @@ def lidar_scan(
     :param boxes: [Mb, 6] cx, cy, yaw, half-length, half-width, height (half-length 0 = empty).
     :param dir_c, dir_s: float64 [R] robot-frame beam directions.
     :param max_range: [m] range reported when nothing is hit.
-    :param code, clear: packed map codes and Chebyshev clearance (see ``raster``).
+    :param clear: uint8 [Y, X] Chebyshev clearance of the occluders (see ``raster``).
     :param ox, oy, res: raster origin [m] and resolution [m/cell].
     :param out: float32 [R] ranges [m].
     """
@@ -164,7 +162,7 @@ def lidar_scan(
         tmax = out[k] / res
         if tmax <= 0.0:
             continue
-        t = trace_occluders(gx, gy, wdx, wdy, tmax, code, clear)
+        t = trace_occluders(gx, gy, wdx, wdy, tmax, clear)
         if t < tmax:
             out[k] = t * res
 
@@ -185,14 +183,17 @@ def lidar_weather(ranges, vis, max_range, dropout, spurious, spur_min, spur_max,
     :param ranges: float32 [R] ranges [m], modified in place.
     :param vis: float32 [R] output: range up to which the BEV sees along each beam [m].
     """
+    kd = stream_key(seed, step, STREAM_DROPOUT)
+    ks = stream_key(seed, step, STREAM_SPURIOUS)
+    kr = stream_key(seed, step, STREAM_SPURIOUS_DIST)
     for k in range(ranges.shape[0]):
         r = ranges[k]
-        if dropout > 0.0 and uniform(seed, step, STREAM_DROPOUT, k) < dropout:
+        if dropout > 0.0 and draw(kd, k) < dropout:
             ranges[k] = max_range
             vis[k] = 0.0
             continue
-        if spurious > 0.0 and uniform(seed, step, STREAM_SPURIOUS, k) < spurious:
-            d = spur_min + (spur_max - spur_min) * uniform(seed, step, STREAM_SPURIOUS_DIST, k)
+        if spurious > 0.0 and draw(ks, k) < spurious:
+            d = spur_min + (spur_max - spur_min) * draw(kr, k)
             if d < r:
                 r = d
                 ranges[k] = d

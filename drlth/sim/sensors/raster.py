@@ -51,11 +51,13 @@ def pack_map(drivable: np.ndarray, occluder: np.ndarray) -> np.ndarray:
 def chebyshev_clearance(code: np.ndarray) -> np.ndarray:
     """L-infinity distance [cells] from each cell to the nearest occluder cell.
 
-    0 on occluder cells, 1 on their 8 neighbours, ...; a large value (2^30)
-    when the map has no occluder. Exact two-pass chessboard transform.
+    0 on occluder cells, 1 on their 8 neighbours, ...; capped at 255 (also
+    when the map has no occluder). Exact two-pass chessboard transform. uint8
+    keeps the raster small enough for the caches: the tracer is bound by the
+    latency of these lookups.
 
     :param code: uint8 [Y, X] packed codes.
-    :returns: int32 [Y, X].
+    :returns: uint8 [Y, X].
     """
     ny, nx = code.shape
     d = np.empty((ny, nx), np.int32)
@@ -90,7 +92,11 @@ def chebyshev_clearance(code: np.ndarray) -> np.ndarray:
                 if j > 0:
                     v = min(v, d[i + 1, j - 1] + 1)
             d[i, j] = v
-    return d
+    out = np.empty((ny, nx), np.uint8)
+    for i in range(ny):
+        for j in range(nx):
+            out[i, j] = min(d[i, j], 255)
+    return out
 
 
 @njit(cache=True)
@@ -118,18 +124,18 @@ def _enter_rect(px, py, dx, dy, t, nx, ny):
 
 
 @njit(cache=True)
-def trace_occluders(px, py, dx, dy, tmax, code, clear):
+def trace_occluders(px, py, dx, dy, tmax, clear):
     """Distance to the first occluder cell along a ray, in cell units.
 
     :param px, py: ray origin [cells] (grid coordinates, see the module docstring).
     :param dx, dy: unit direction (world frame).
     :param tmax: [cells] stop there.
-    :param code: uint8 [Y, X] packed codes; cells outside the raster never occlude.
-    :param clear: int32 [Y, X] from :func:`chebyshev_clearance`.
+    :param clear: uint8 [Y, X] from :func:`chebyshev_clearance` (0 = occluder);
+        cells outside the raster never occlude.
     :returns: t of the entry into the first occluder cell, 0 if the origin is in
         one, ``tmax`` when none is met before ``tmax``.
     """
-    ny, nx = code.shape
+    ny, nx = clear.shape
     t = 0.0
     ix = int(math.floor(px))
     iy = int(math.floor(py))
@@ -144,9 +150,9 @@ def trace_occluders(px, py, dx, dy, tmax, code, clear):
             ix = min(max(int(math.floor(px + t * dx)), 0), nx - 1)
             iy = min(max(int(math.floor(py + t * dy)), 0), ny - 1)
             continue
-        if code[iy, ix] & 2:
-            return t
         k = clear[iy, ix]
+        if k == 0:
+            return t
         if k >= 2:
             t += k - 1
             ix = int(math.floor(px + t * dx))

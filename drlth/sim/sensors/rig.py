@@ -24,14 +24,12 @@ from drlth.sim.sensors.config import (
     P_BEV_FLIP,
     P_CAM_FLIP,
     P_DROPOUT,
-    P_MISS_MAX,
-    P_MISS_SCALE,
-    P_MISS_START,
     P_SPUR_MAX,
     P_SPUR_MIN,
     P_SPURIOUS,
     SensorConfig,
     Weather,
+    camera_miss_probability,
     weather_table,
 )
 from drlth.sim.sensors.lidar import beam_directions, lidar_scan, lidar_weather
@@ -47,6 +45,7 @@ def observe_batch(
     seed,
     step,
     wtab,
+    p_miss,
     dir_c,
     dir_s,
     lidar_range,
@@ -54,6 +53,7 @@ def observe_batch(
     by,
     bdist,
     bbeam,
+    binner,
     bev_size,
     bev_cell,
     cam,
@@ -66,6 +66,7 @@ def observe_batch(
     ttg,
     ts,
     tray,
+    tpix,
     ray_c,
     ray_s,
     code,
@@ -84,6 +85,7 @@ def observe_batch(
     :param pose: float64 [E, 3]; discs float32 [E, Md, 4]; boxes float32 [E, Mb, 6].
     :param weather: int64 [E] weather codes; seed uint64 [E]; step int64 [E].
     :param wtab: float64 [4, N_WEATHER_PARAMS] from ``weather_table``.
+    :param p_miss: float64 [4, H*W] camera miss probability per weather and pixel.
     :param cam: float64 [6] camera_x, camera_y, camera_height, camera_range, focal, pitch.
     :param vis: float32 [E, R] scratch; occ: float64 [E, K] scratch.
     :param fpv: uint8 [E, H, W]; bev: uint8 [E, S, S]; ranges: float32 [E, R] outputs.
@@ -96,7 +98,7 @@ def observe_batch(
         sd = seed[e]
         st = step[e]
         lidar_scan(
-            x, y, yaw, discs[e], boxes[e], dir_c, dir_s, lidar_range, code, clear, ox, oy, res,
+            x, y, yaw, discs[e], boxes[e], dir_c, dir_s, lidar_range, clear, ox, oy, res,
             ranges[e],
         )  # fmt: skip
         lidar_weather(
@@ -104,19 +106,16 @@ def observe_batch(
             wtab[w, P_SPUR_MIN], wtab[w, P_SPUR_MAX], sd, st,
         )  # fmt: skip
         bev_render(
-            x, y, yaw, discs[e], boxes[e], vis[e], bx, by, bdist, bbeam, bev_size, bev_cell,
+            x, y, yaw, discs[e], boxes[e], vis[e], bx, by, bdist, bbeam, binner, bev_size, bev_cell,
             code, ox, oy, res, bev[e],
         )  # fmt: skip
         bev_flip(bev[e], wtab[w, P_BEV_FLIP], sd, st)
         fpv_render(
             x, y, yaw, discs[e], boxes[e], cam[0], cam[1], cam[2], cam[3], cam[4], cam[5],
-            valid, tdx, tdy, tdz, tgx, tgy, ttg, ts, tray, ray_c, ray_s, code, clear,
+            valid, tdx, tdy, tdz, tgx, tgy, ttg, ts, tray, tpix, ray_c, ray_s, code, clear,
             ox, oy, res, occ[e], fpv[e],
         )  # fmt: skip
-        fpv_weather(
-            fpv[e], ts, wtab[w, P_MISS_MAX], wtab[w, P_MISS_START], wtab[w, P_MISS_SCALE],
-            wtab[w, P_CAM_FLIP], sd, st,
-        )  # fmt: skip
+        fpv_weather(fpv[e], tpix, p_miss[w], wtab[w, P_CAM_FLIP], sd, st)
 
 
 class SensorRig:
@@ -139,7 +138,7 @@ class SensorRig:
     ) -> None:
         self.config = config
         self.code = pack_map(drivable, occluder)  # uint8 [Y, X]
-        self.clearance = chebyshev_clearance(self.code)  # int32 [Y, X]
+        self.clearance = chebyshev_clearance(self.code)  # uint8 [Y, X]
         origin = np.asarray(origin, np.float64)
         if origin.shape != (2,) or not np.isfinite(origin).all():
             raise MapError(f"origin must be 2 finite numbers, got {origin!r}")
@@ -149,7 +148,7 @@ class SensorRig:
         self.resolution = float(resolution)
         c = config
         self.dir_c, self.dir_s = beam_directions(c.beams)
-        self.bev_tables = bev_tables(c.bev_size, c.bev_cell, c.beams)
+        self.bev_tables = bev_tables(c.bev_size, c.bev_cell, c.beams, c.lidar_range)
         self.cam_tables = camera_tables(
             c.fpv_width,
             c.fpv_height,
@@ -167,6 +166,12 @@ class SensorRig:
             np.float64,
         )
         self.weather_table = weather_table(c.weather)  # float64 [4, P]
+        self.camera_miss = np.ascontiguousarray(
+            np.stack(
+                [camera_miss_probability(self.weather_table, w, t.s) for w in range(len(Weather))]
+            )
+            * t.valid
+        )  # float64 [4, H*W]
         self._vis = np.zeros((0, c.beams), np.float32)
         self._occ = np.zeros((0, c.camera_occluder_rays), np.float64)
 
@@ -257,10 +262,11 @@ class SensorRig:
         b = self.bev_tables
         t = self.cam_tables
         observe_batch(
-            pose, discs, boxes, weather, seed, step, self.weather_table,
+            pose, discs, boxes, weather, seed, step, self.weather_table, self.camera_miss,
             self.dir_c, self.dir_s, float(c.lidar_range),
-            b.x, b.y, b.dist, b.beam, c.bev_size, float(c.bev_cell),
-            self._cam, t.valid, t.dx, t.dy, t.dz, t.gx, t.gy, t.tg, t.s, t.ray, t.ray_c, t.ray_s,
+            b.x, b.y, b.dist, b.beam, b.inner, c.bev_size, float(c.bev_cell),
+            self._cam, t.valid, t.dx, t.dy, t.dz, t.gx, t.gy, t.tg, t.s, t.ray, t.pix,
+            t.ray_c, t.ray_s,
             self.code, self.clearance, float(self.origin[0]), float(self.origin[1]),
             self.resolution, self._vis[:e], self._occ[:e], fpv, bev, ranges,
         )  # fmt: skip

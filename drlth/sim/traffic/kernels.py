@@ -188,21 +188,36 @@ def _collect(
     c_et,
     c_en,
     c_v,
+    c_src,
 ):
     """Fill candidate buffers with every obstacle ahead on the path whose |lat| - extent < lat_keep.
 
-    Returns the number of candidates. ``reach``: Euclidean pre-filter radius [m].
+    Returns the number of candidates. ``reach``: pre-filter margin [m] around the
+    bounding box of the path samples. ``c_src`` gets the vehicle index of a
+    vehicle candidate, -1 for any other.
     "Ahead" means a centre ahead of the ego's (along > 0); with ``alongside`` an
     obstacle whose far end is still ahead (along + extent > 0) counts too.
     """
     m = 0
-    r2 = reach * reach
+    x_lo = px[0]
+    x_hi = px[0]
+    y_lo = py[0]
+    y_hi = py[0]
+    for k in range(1, n):
+        x_lo = min(x_lo, px[k])
+        x_hi = max(x_hi, px[k])
+        y_lo = min(y_lo, py[k])
+        y_hi = max(y_hi, py[k])
+    x_lo -= reach
+    x_hi += reach
+    y_lo -= reach
+    y_hi += reach
     for j in range(veh_pos.shape[1]):
         if not veh_active[e, j] or (ego_cls == CLASS_VEHICLE and j == ego_idx):
             continue
         ox = veh_pos[e, j, 0]
         oy = veh_pos[e, j, 1]
-        if (ox - ex) ** 2 + (oy - ey) ** 2 > r2:
+        if ox < x_lo or ox > x_hi or oy < y_lo or oy > y_hi:
             continue
         along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
         if along <= -8.0:
@@ -212,30 +227,19 @@ def _collect(
         et, en = _box_extent(oc, os_, 0.5 * veh_length[e, j], 0.5 * veh_width[e, j], tc, ts)
         if along <= (-et if alongside else 0.0) or abs(lat) - en >= lat_keep:
             continue
-        if ego_cls == CLASS_VEHICLE and j > ego_idx:
-            # deadlock breaker: of two crossing vehicles that block each other, the
-            # lower index goes first. "I block j" = I am in j's straight forward corridor.
-            ec = math.cos(veh_yaw[e, ego_idx])
-            es = math.sin(veh_yaw[e, ego_idx])
-            if ec * oc + es * os_ < 0.7:
-                rx = ex - ox
-                ry = ey - oy
-                fwd = rx * oc + ry * os_
-                side = abs(-rx * os_ + ry * oc)
-                if fwd > 0.0 and side < 0.5 * (veh_width[e, j] + veh_width[e, ego_idx]) + 0.5:
-                    continue
         c_along[m] = along
         c_lat[m] = lat
         c_et[m] = et
         c_en[m] = en
         c_v[m] = veh_speed[e, j] * (oc * tc + os_ * ts)
+        c_src[m] = j
         m += 1
     for j in range(cyc_pos.shape[1]):
         if not cyc_active[e, j] or (ego_cls == CLASS_CYCLIST and j == ego_idx):
             continue
         ox = cyc_pos[e, j, 0]
         oy = cyc_pos[e, j, 1]
-        if (ox - ex) ** 2 + (oy - ey) ** 2 > r2:
+        if ox < x_lo or ox > x_hi or oy < y_lo or oy > y_hi:
             continue
         along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
         r = cyc_radius[e, j]
@@ -246,6 +250,7 @@ def _collect(
         c_et[m] = r
         c_en[m] = r
         c_v[m] = cyc_speed[e, j] * (math.cos(cyc_yaw[e, j]) * tc + math.sin(cyc_yaw[e, j]) * ts)
+        c_src[m] = -1
         m += 1
     for j in range(boxes.shape[1]):
         hl = boxes[e, j, 3]
@@ -253,7 +258,7 @@ def _collect(
             continue
         ox = boxes[e, j, 0]
         oy = boxes[e, j, 1]
-        if (ox - ex) ** 2 + (oy - ey) ** 2 > r2:
+        if ox < x_lo or ox > x_hi or oy < y_lo or oy > y_hi:
             continue
         along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
         if along <= -8.0:
@@ -268,6 +273,7 @@ def _collect(
         c_et[m] = et
         c_en[m] = en
         c_v[m] = box_vel[e, j, 0] * tc + box_vel[e, j, 1] * ts
+        c_src[m] = -1
         m += 1
     for j in range(discs.shape[1]):
         r = discs[e, j, 2]
@@ -275,7 +281,7 @@ def _collect(
             continue
         ox = discs[e, j, 0]
         oy = discs[e, j, 1]
-        if (ox - ex) ** 2 + (oy - ey) ** 2 > r2:
+        if ox < x_lo or ox > x_hi or oy < y_lo or oy > y_hi:
             continue
         along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
         if along <= (-r if alongside else 0.0) or abs(lat) - r >= lat_keep:
@@ -285,6 +291,7 @@ def _collect(
         c_et[m] = r
         c_en[m] = r
         c_v[m] = disc_vel[e, j, 0] * tc + disc_vel[e, j, 1] * ts
+        c_src[m] = -1
         m += 1
     return m
 
@@ -366,6 +373,11 @@ def traffic_step(
     c_et = np.empty(n_obs)
     c_en = np.empty(n_obs)
     c_v = np.empty(n_obs)
+    c_src = np.empty(n_obs, np.int64)
+    # vehicle-vehicle blocking of this env: along / gap / leader speed, NaN = not blocking
+    blk_along = np.empty((mv, mv))
+    blk_gap = np.empty((mv, mv))
+    blk_v = np.empty((mv, mv))
     acc_v = np.zeros(mv)
     steer_v = np.zeros(mv)
     gmin_v = np.zeros(mv)
@@ -444,7 +456,7 @@ def traffic_step(
                 i,
                 ex,
                 ey,
-                pd[n - 1] + hl + 8.0,
+                hw + vp[V_CORRIDOR_MARGIN] + 3.5,
                 hw + vp[V_CORRIDOR_MARGIN],
                 False,
                 px,
@@ -471,6 +483,7 @@ def traffic_step(
                 c_et,
                 c_en,
                 c_v,
+                c_src,
             )
             v0 = veh_vdes[e, i]
             acc = idm_accel(v, v0, math.inf, 0.0, a_v, b_v, 0.0, 0.0, vp[V_DELTA])
@@ -483,8 +496,15 @@ def traffic_step(
                         v, v0, gmin, 0.0, a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]
                     ),
                 )
+            for j in range(mv):
+                blk_along[i, j] = math.nan
             for k in range(m):
                 g = c_along[k] - c_et[k] - hl
+                if c_src[k] >= 0:  # a vehicle: decided below, once all pairs are known
+                    blk_along[i, c_src[k]] = c_along[k]
+                    blk_gap[i, c_src[k]] = g
+                    blk_v[i, c_src[k]] = c_v[k]
+                    continue
                 acc = min(
                     acc,
                     idm_accel(
@@ -492,8 +512,41 @@ def traffic_step(
                     ),
                 )
                 gmin = min(gmin, g)
-            acc_v[i] = max(acc, -vp[V_MAX_BRAKE])
+            acc_v[i] = acc
             gmin_v[i] = gmin
+        # vehicles behind vehicles. Two that block each other (a merge, a crossing)
+        # would wait forever: the one that sees the other nearer along its path
+        # (it is ahead) ignores it, the other yields (ties: lower index goes).
+        for i in range(mv):
+            if not veh_active[e, i]:
+                continue
+            v = float(veh_speed[e, i])
+            v0 = veh_vdes[e, i]
+            acc = acc_v[i]
+            for j in range(mv):
+                if math.isnan(blk_along[i, j]):
+                    continue
+                if not math.isnan(blk_along[j, i]):
+                    aij = blk_along[i, j]
+                    aji = blk_along[j, i]
+                    if aij < aji or (aij == aji and i < j):
+                        continue
+                acc = min(
+                    acc,
+                    idm_accel(
+                        v,
+                        v0,
+                        blk_gap[i, j],
+                        blk_v[i, j],
+                        a_v,
+                        b_v,
+                        vp[V_MIN_GAP],
+                        vp[V_HEADWAY],
+                        vp[V_DELTA],
+                    ),
+                )
+                gmin_v[i] = min(gmin_v[i], blk_gap[i, j])
+            acc_v[i] = max(acc, -vp[V_MAX_BRAKE])
         # ---- decisions, cyclists ----
         for i in range(mc):
             if not cyc_active[e, i]:
@@ -535,7 +588,7 @@ def traffic_step(
                 i,
                 cx,
                 cy,
-                pd[n - 1] + 8.0,
+                0.5 * w + r + margin + 3.5,
                 0.5 * w + r + margin,
                 True,
                 px,
@@ -562,6 +615,7 @@ def traffic_step(
                 c_et,
                 c_en,
                 c_v,
+                c_src,
             )
             # side-step: the nearest slow obstacle blocking the riding line
             v0 = cyc_vdes[e, i]
@@ -643,7 +697,9 @@ def traffic_step(
             veh_speed[e, i] = v1
             lane = veh_lane[e, i]
             cnt = veh_nchg[e, i]
-            s1 = project_on_lane(lane_offsets, lane_xy, lane_s, lane, x, y, veh_s[e, i] + v1 * dt, 3)
+            s1 = project_on_lane(
+                lane_offsets, lane_xy, lane_s, lane, x, y, veh_s[e, i] + v1 * dt, 3
+            )
             while s1 > lane_length[lane]:
                 nxt = choose_successor(succ_offsets, succ, seed, CLASS_VEHICLE, i, cnt, lane)
                 if nxt < 0:

@@ -221,6 +221,16 @@ def lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s):
 
 
 @njit(cache=True)
+def lane_xy_at(lane_xy, lane_s, j, s):
+    """(x, y) at arc length ``s`` on the segment starting at point j (no yaw: cheaper)."""
+    ds = lane_s[j + 1] - lane_s[j]
+    t = (s - lane_s[j]) / ds if ds > 1e-9 else 0.0
+    x = lane_xy[j, 0] + t * (lane_xy[j + 1, 0] - lane_xy[j, 0])
+    y = lane_xy[j, 1] + t * (lane_xy[j + 1, 1] - lane_xy[j, 1])
+    return x, y
+
+
+@njit(cache=True)
 def choose_successor(succ_offsets, succ, seed, cls, agent, count, lane):
     """The successor of ``lane`` taken by agent (cls, agent) at its ``count``-th lane change.
 
@@ -292,7 +302,7 @@ def sample_path(
         if ended:
             dead = base + length
             end_j = lane_offsets[cur + 1] - 2
-            x, y, _, _ = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, end_j, length)
+            x, y = lane_xy_at(lane_xy, lane_s, end_j, length)
             px[n] = x
             py[n] = y
             pd[n] = dead
@@ -301,7 +311,7 @@ def sample_path(
         hi = lane_offsets[cur + 1] - 2
         while j < hi and lane_s[j + 1] <= sl:
             j += 1
-        x, y, _, _ = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, sl)
+        x, y = lane_xy_at(lane_xy, lane_s, j, sl)
         px[n] = x
         py[n] = y
         pd[n] = d

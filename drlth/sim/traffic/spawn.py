@@ -83,7 +83,9 @@ def _spawn(
             d = offset_fn(w)
             x -= d * math.sin(yaw)
             y += d * math.cos(yaw)
-            if kc.shape[0] and np.any(np.hypot(kc[:, 0] - x, kc[:, 1] - y) < kc[:, 2] + half_length):
+            if kc.shape[0] and np.any(
+                np.hypot(kc[:, 0] - x, kc[:, 1] - y) < kc[:, 2] + half_length
+            ):
                 continue
             ok = True
             for j in range(len(out_lane)):

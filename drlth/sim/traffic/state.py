@@ -89,9 +89,7 @@ class TrafficState:
     def vehicle_velocity(self) -> np.ndarray:
         """World-frame velocities [E, Mv, 2] [m/s] (0 when inactive)."""
         v = np.where(self.veh_active, self.veh_speed, 0.0)
-        return np.stack([v * np.cos(self.veh_yaw), v * np.sin(self.veh_yaw)], -1).astype(
-            np.float32
-        )
+        return np.stack([v * np.cos(self.veh_yaw), v * np.sin(self.veh_yaw)], -1).astype(np.float32)
 
     def cyclist_discs(self, height: float = 1.7) -> np.ndarray:
         """Cyclists as sensor discs [E, Mc, 4] (x, y, r, h); inactive: r = 0."""
@@ -105,9 +103,7 @@ class TrafficState:
     def cyclist_velocity(self) -> np.ndarray:
         """World-frame velocities [E, Mc, 2] [m/s] (0 when inactive)."""
         v = np.where(self.cyc_active, self.cyc_speed, 0.0)
-        return np.stack([v * np.cos(self.cyc_yaw), v * np.sin(self.cyc_yaw)], -1).astype(
-            np.float32
-        )
+        return np.stack([v * np.cos(self.cyc_yaw), v * np.sin(self.cyc_yaw)], -1).astype(np.float32)
 
 
 def _obstacles(arr: np.ndarray | None, n_env: int, width: int, name: str) -> np.ndarray:

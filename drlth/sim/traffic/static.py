@@ -51,7 +51,7 @@ class StaticParams:
     barrier_intrusion: float = 0.2
     """How far a barrier reaches into the lane from its edge [m]."""
     end_margin: float = 3.0
-    """Minimum distance of an obstacle from either end of its lane [m] (keeps junction mouths free)."""
+    """Minimum distance of an obstacle from either end of its lane [m] (junction mouths)."""
     spacing: float = 0.5
     """Minimum free distance between two static obstacles [m]."""
     max_attempts: int = 200

@@ -31,7 +31,9 @@ def box_corners(cx, cy, yaw, hl, hw):
     u = np.array([math.cos(yaw), math.sin(yaw)])
     v = np.array([-math.sin(yaw), math.cos(yaw)])
     c = np.array([cx, cy])
-    return np.array([c + hl * u + hw * v, c - hl * u + hw * v, c - hl * u - hw * v, c + hl * u - hw * v])
+    return np.array(
+        [c + hl * u + hw * v, c - hl * u + hw * v, c - hl * u - hw * v, c + hl * u - hw * v]
+    )
 
 
 def inside_box(p, cx, cy, yaw, hl, hw):

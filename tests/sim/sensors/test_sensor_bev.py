@@ -112,7 +112,7 @@ def test_turning_by_90_deg_rotates_the_bev():
 
 
 def test_tables_layout():
-    t = bev_tables(S, CELL, 360)
+    t = bev_tables(S, CELL, 360, 15.0)
     assert t.x[0] == pytest.approx(ROW_X[0]) and t.y[0] == pytest.approx(COL_Y[0])
     # far left column: azimuth 89.1 deg on row 31 (x = +0.23 m), 90.9 deg on row 32
     assert t.beam[31 * S + 0] == 89 and t.beam[32 * S + 0] == 91

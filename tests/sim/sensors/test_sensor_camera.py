@@ -45,9 +45,7 @@ def test_fpv_with_buildings_close_to_exact_reference():
     rig = make_rig(drivable, occ)
     fpv, _, _ = observe_one(rig, pose, discs, boxes)
     ref = ref_fpv(pose, discs, boxes, drivable, occ, ORIGIN, RES, CFG)
-    no_occ = ref_fpv(
-        pose, discs, boxes, drivable, occ, ORIGIN, RES, CFG, exact_occluders=False
-    )
+    no_occ = ref_fpv(pose, discs, boxes, drivable, occ, ORIGIN, RES, CFG, exact_occluders=False)
     hidden = int((no_occ != ref).sum())
     assert hidden > 50  # buildings do hide ground in this scene
     assert (fpv != ref).sum() <= max(3, 0.03 * hidden)

@@ -21,12 +21,12 @@ def test_chebyshev_clearance_matches_brute_force():
     rows, cols = np.nonzero(code & 2)
     ii, jj = np.mgrid[0:23, 0:31]
     cheb = np.maximum(abs(ii[..., None] - rows), abs(jj[..., None] - cols)).min(-1)
-    np.testing.assert_array_equal(got, cheb)
+    np.testing.assert_array_equal(got, np.minimum(cheb, 255))
 
 
 def test_chebyshev_clearance_without_occluders_is_far():
     got = chebyshev_clearance(pack_map(np.ones((5, 6), bool), np.zeros((5, 6))))
-    assert (got >= 1 << 29).all()
+    assert (got == 255).all()
 
 
 def test_trace_matches_brute_force_rays():
@@ -45,7 +45,7 @@ def test_trace_matches_brute_force_rays():
         tmax = 40.0
         ref = ray_cells(o, d, cells, 1.0, tmax)
         ref = min(ref, tmax)
-        got = trace_occluders(o[0], o[1], d[0], d[1], tmax, code, clear)
+        got = trace_occluders(o[0], o[1], d[0], d[1], tmax, clear)
         assert abs(got - ref) < 1e-9, (o, a, got, ref)
         n_hit += ref < tmax
     assert n_hit > 100  # the rays do meet occluders
@@ -56,8 +56,8 @@ def test_trace_axis_aligned_rays_hit_cell_faces():
     occ[5, 7] = True
     code = pack_map(np.zeros_like(occ), occ)
     clear = chebyshev_clearance(code)
-    assert trace_occluders(0.5, 5.5, 1.0, 0.0, 20.0, code, clear) == 6.5
-    assert trace_occluders(7.5, 0.25, 0.0, 1.0, 20.0, code, clear) == 4.75
-    assert trace_occluders(7.5, 9.5, 0.0, -1.0, 20.0, code, clear) == 3.5
-    assert trace_occluders(0.5, 5.5, -1.0, 0.0, 20.0, code, clear) == 20.0
-    assert trace_occluders(7.2, 5.3, 1.0, 0.0, 20.0, code, clear) == 0.0
+    assert trace_occluders(0.5, 5.5, 1.0, 0.0, 20.0, clear) == 6.5
+    assert trace_occluders(7.5, 0.25, 0.0, 1.0, 20.0, clear) == 4.75
+    assert trace_occluders(7.5, 9.5, 0.0, -1.0, 20.0, clear) == 3.5
+    assert trace_occluders(0.5, 5.5, -1.0, 0.0, 20.0, clear) == 20.0
+    assert trace_occluders(7.2, 5.3, 1.0, 0.0, 20.0, clear) == 0.0

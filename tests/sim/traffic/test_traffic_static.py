@@ -123,8 +123,9 @@ def test_impossible_placement_is_a_clear_bounded_error():
     with pytest.raises(SpawnError, match=r"parked car \d+ of 100"):
         place_static_obstacles(town, np.random.default_rng(0), 100, 0)
     with pytest.raises(SpawnError, match="barrier"):
-        place_static_obstacles(town, np.random.default_rng(0), 0, 3, params=StaticParams(
-            barrier_intrusion=-6.0))  # would stand on void: nowhere to go
+        place_static_obstacles(
+            town, np.random.default_rng(0), 0, 3, params=StaticParams(barrier_intrusion=-6.0)
+        )  # would stand on void: nowhere to go
     with pytest.raises(SpawnError, match="non-negative"):
         place_static_obstacles(town, np.random.default_rng(0), -1, 0)
     assert time.perf_counter() - t0 < 10.0

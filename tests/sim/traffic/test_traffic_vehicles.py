@@ -6,7 +6,16 @@ import math
 
 import numpy as np
 import pytest
-from traffic_graphs import DT, arc_points, fork, loop, one_vehicle_state, place_vehicle, run, straight
+from traffic_graphs import (
+    DT,
+    arc_points,
+    fork,
+    loop,
+    one_vehicle_state,
+    place_vehicle,
+    run,
+    straight,
+)
 
 from drlth.sim.traffic import (
     CLASS_VEHICLE,
@@ -31,7 +40,12 @@ def test_idm_matches_formula_and_highway_env_constants():
     assert (P.accel, P.decel, P.min_gap, P.headway, P.delta) == (3.0, 5.0, 5.0, 1.5, 4.0)
     rng = np.random.default_rng(0)
     for _ in range(50):
-        v, v0, gap, vl = rng.uniform(0, 12), rng.uniform(3, 12), rng.uniform(1, 60), rng.uniform(0, 12)
+        v, v0, gap, vl = (
+            rng.uniform(0, 12),
+            rng.uniform(3, 12),
+            rng.uniform(1, 60),
+            rng.uniform(0, 12),
+        )
         got = idm_accel(v, v0, gap, vl, 3.0, 5.0, 5.0, 1.5, 4.0)
         assert got == pytest.approx(_idm_reference(v, v0, gap, vl), rel=1e-12, abs=1e-12)
     # hand-worked: v = 5, v0 = 10, gap 20, leader at rest: s* = 5 + 7.5 + 25 / (2 sqrt 15)

@@ -30,7 +30,7 @@ def loop(radius: float = 40.0, width: float = 4.0) -> LaneGraph:
 
 
 def fork(n_branches: int = 3, approach: float = 30.0) -> LaneGraph:
-    """Lane 0 eastbound to (approach, 0); branches 1..n start there (straight, left, right turns)."""
+    """Lane 0 eastbound to (approach, 0), then branches 1..n: straight, left and right turns."""
     xs = np.linspace(0.0, approach, int(approach) + 1)
     lanes = [np.c_[xs, np.zeros_like(xs)]]
     a = np.linspace(np.pi / 2, 0.0, 40)  # right turn: clockwise around (approach, -12)

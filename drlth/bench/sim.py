@@ -1,0 +1,101 @@
+"""Simulator throughput: batched env steps per second (Numba compile time excluded)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--env-id", default="DRLTH/Town02-Task2-v0")
+    p.add_argument("--num-envs", type=int, default=64, help="environments stepped together")
+    p.add_argument("--steps", type=int, default=100, help="timed vector steps per figure")
+    p.add_argument("--warmup", type=int, default=10, help="untimed steps (compile, caches)")
+    p.add_argument("--history", type=int, default=1, help="frames per observation stack")
+    p.add_argument("--no-sensors", action="store_true", help="agents only (no BEV/FPV/LiDAR)")
+    p.add_argument(
+        "--sweep",
+        default="10,66,130",
+        help="comma-separated pedestrian counts to time as well ('' to skip)",
+    )
+    p.add_argument("--profile", action="store_true", help="also report time per stage")
+
+
+def _measure(env_id: str, num_envs: int, steps: int, warmup: int, history: int, sensors: bool,
+             pedestrians: int | None = None, profile: bool = False) -> dict:  # fmt: skip
+    from drlth.envs import make_vec
+
+    kw = {"history": history}
+    if pedestrians is not None:
+        kw["scenario"] = {"pedestrians": pedestrians}
+    t0 = time.perf_counter()
+    env = make_vec(env_id, num_envs, seed=0, **kw)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform([0.0, -1.0], [2.0, 1.0], size=(warmup + steps, num_envs, 2))
+    core = env.core
+    if not sensors:
+        core._sense = lambda: None  # agents only: skip rendering the sensors
+    for t in range(warmup):
+        env.step(actions[t])
+    setup_s = time.perf_counter() - t0
+    stages: dict[str, float] = {}
+    if profile:
+        import cProfile
+        import pstats
+
+        prof = cProfile.Profile()
+        prof.enable()
+    t1 = time.perf_counter()
+    for t in range(warmup, warmup + steps):
+        env.step(actions[t])
+    dt = time.perf_counter() - t1
+    if profile:
+        prof.disable()
+        st = pstats.Stats(prof)
+        total = sum(v[2] for v in st.stats.values())  # tottime
+        for (file, _line, func), v in st.stats.items():
+            key = f"{file.split('/drlth/')[-1]}:{func}"
+            stages[key] = stages.get(key, 0.0) + v[2]
+        stages = {k: round(100 * v / total, 1) for k, v in
+                  sorted(stages.items(), key=lambda kv: -kv[1])[:10]}  # fmt: skip
+    sc = core.config.scenario
+    out = {
+        "env_steps_per_s": round(steps * num_envs / dt, 1),
+        "num_envs": num_envs,
+        "agents": {
+            "pedestrians": sc.pedestrians,
+            "cyclists": sc.cyclists,
+            "vehicles": sc.vehicles,
+            "static": sc.parked_cars + sc.barriers,
+        },
+        "setup_and_compile_s": round(setup_s, 2),
+    }
+    if profile:
+        out["profile_percent"] = stages
+    return out
+
+
+def run(args) -> dict:
+    sensors = not args.no_sensors
+    main = _measure(args.env_id, args.num_envs, args.steps, args.warmup, args.history, sensors,
+                    profile=args.profile)  # fmt: skip
+    result = {
+        "env_steps_per_s": main["env_steps_per_s"],
+        "num_envs": args.num_envs,
+        "agents": main["agents"],
+        "scenario": args.env_id,
+        "sensors": ["lidar_ranges", "bev", "fpv"] if sensors else [],
+        "history": args.history,
+        "setup_and_compile_s": main["setup_and_compile_s"],
+    }
+    if args.profile:
+        result["profile_percent"] = main["profile_percent"]
+    if args.sweep:
+        sweep = {}
+        for n in [int(x) for x in args.sweep.split(",") if x.strip()]:
+            r = _measure(args.env_id, args.num_envs, args.steps, args.warmup, args.history,
+                         sensors, pedestrians=n)  # fmt: skip
+            sweep[str(n)] = r["env_steps_per_s"]
+        result["pedestrian_sweep_env_steps_per_s"] = sweep
+    return result

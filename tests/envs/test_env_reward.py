@@ -1,0 +1,96 @@
+"""Eq. 2-10 on scripted trajectories: every term, the 0.9 guard and the refresh period."""
+
+import numpy as np
+import pytest
+
+from drlth.envs.reward import TERMS, RewardConfig, RewardTracker, total
+from drlth.errors import ConfigError
+
+
+def _step(tr, d, switched=False, d_new=None, collided=False, wrong=False, v=0.0, w=0.0, u=0.0):
+    arr = lambda x, dt=np.float64: np.array([x], dt)
+    return tr.step(
+        arr(d),
+        arr(switched, bool),
+        arr(d if d_new is None else d_new),
+        arr(collided, bool),
+        arr(wrong, bool),
+        arr(v),
+        arr(w),
+        arr(u),
+    )
+
+
+def test_d1_is_progress_since_last_refresh_and_refreshes_every_half_second():
+    # control period 0.1 s -> refresh every 5 steps; robot gains 0.15 m per step
+    tr = RewardTracker(1, RewardConfig(), control_dt=0.1)
+    tr.reset(0, 20.0)
+    d = 20.0
+    got = []
+    for _ in range(7):
+        d -= 0.15
+        got.append(_step(tr, d)["d1"][0])
+    # steps 1..5 measure against d_o = 20.0; after step 5 d_o := 19.25
+    np.testing.assert_allclose(got, [0.15, 0.30, 0.45, 0.60, 0.75, 0.15, 0.30], atol=1e-12)
+
+
+def test_d1_guard_zeroes_large_jumps_both_signs():
+    tr = RewardTracker(1, RewardConfig(), control_dt=0.1)
+    tr.reset(0, 10.0)
+    assert _step(tr, 9.05)["d1"][0] == 0.0  # |0.95| > 0.9 -> 0
+    tr.reset(0, 10.0)
+    assert _step(tr, 10.91)["d1"][0] == 0.0  # moving away by 0.91 -> guarded too
+    tr.reset(0, 10.0)
+    assert _step(tr, 10.5)["d1"][0] == pytest.approx(-0.5)
+
+
+def test_refresh_period_is_in_seconds_not_steps():
+    # with a 0.05 s control period the refresh happens after 10 steps (paper's CARLA step)
+    tr = RewardTracker(1, RewardConfig(), control_dt=0.05)
+    tr.reset(0, 5.0)
+    d = 5.0
+    vals = []
+    for _ in range(11):
+        d -= 0.05
+        vals.append(_step(tr, d)["d1"][0])
+    assert vals[9] == pytest.approx(0.5)  # 10th step still against the first record
+    assert vals[10] == pytest.approx(0.05)  # refreshed after the 10th
+
+
+def test_target_switch_rebases_d_o():
+    tr = RewardTracker(1, RewardConfig(), control_dt=0.1)
+    tr.reset(0, 1.0)
+    t = _step(tr, 0.4, switched=True, d_new=10.4)
+    assert t["d1"][0] == pytest.approx(0.6)
+    assert t["d2"][0] == pytest.approx(6 - 12 * 0.4)  # Eq. 4 near the reached target
+    assert _step(tr, 10.2)["d1"][0] == pytest.approx(0.2)  # measured from the new target
+
+
+@pytest.mark.parametrize(
+    ("kw", "term", "expected"),
+    [
+        ({"d": 0.25}, "d2", 3.0),
+        ({"d": 0.6}, "d2", 0.0),
+        ({"d": 5.0}, "time", -0.1),
+        ({"d": 5.0, "collided": True}, "c", -10.0),
+        ({"d": 5.0, "wrong": True}, "b", -0.1),
+        ({"d": 5.0, "v": 1.5}, "v", 0.1),
+        ({"d": 5.0, "v": 0.3}, "v", 0.0),
+        ({"d": 5.0, "w": 0.6}, "w", -0.18),
+        ({"d": 5.0, "w": 1.0}, "w", -0.5),
+        ({"d": 5.0, "u": 1.0}, "u", -0.1),
+        ({"d": 5.0, "u": -20.0}, "u", -0.3),
+    ],
+)
+def test_each_term_matches_its_equation(kw, term, expected):
+    tr = RewardTracker(1, RewardConfig(), control_dt=0.1)
+    tr.reset(0, kw["d"])
+    terms = _step(tr, **kw)
+    assert terms[term][0] == pytest.approx(expected)
+    assert set(terms) == set(TERMS)
+    assert total(terms)[0] == pytest.approx(sum(terms[k][0] for k in TERMS))
+
+
+def test_bad_config_is_clear():
+    with pytest.raises(ConfigError, match="d1_refresh_s"):
+        RewardConfig(d1_refresh_s=0.0)
