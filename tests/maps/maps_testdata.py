@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-import pytest
-
-#: Where the team's shared copy of the CARLA .xodr sources lives (optional).
-XODR_DIR = Path(__file__).resolve().parents[2] / ".." / "shared" / "maps"
+#: The CARLA .xodr sources, shipped xz-compressed with the tests (MIT, see LICENSE there).
+XODR_DIR = Path(__file__).resolve().parents[1] / "data" / "carla_maps"
 
 # Road 1: line, 20 m, heading 0, from (0, 0); two lane sections (split at 10 m).
 #   left: 1 driving 3.5 m, 2 sidewalk 2 m; right: -1 driving 3.5 m, -2 shoulder 0.5 m,
@@ -121,8 +120,17 @@ def synth_text() -> str:
 
 
 def xodr_source(town: str) -> Path:
-    """The CARLA source of a packaged town, or skip the test when it is absent."""
-    p = XODR_DIR / f"{town}.xodr"
-    if not p.is_file():
-        pytest.skip(f"CARLA source {p} not available")
-    return p
+    """The CARLA source of a packaged town, decompressed once into a cache next to the tests."""
+    import lzma
+    import tempfile
+
+    packed = XODR_DIR / f"{town}.xodr.xz"
+    if not packed.is_file():
+        raise FileNotFoundError(f"CARLA source {packed} is missing from the test data")
+    out = Path(tempfile.gettempdir()) / "drlth-test-xodr" / f"{town}.xodr"
+    if not out.is_file():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_bytes(lzma.decompress(packed.read_bytes()))
+        os.replace(tmp, out)
+    return out
