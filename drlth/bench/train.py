@@ -25,6 +25,16 @@ def add_arguments(parser) -> None:
     parser.add_argument("--model", default="drlth", help="model registry name")
     parser.add_argument("--vs-sb3", action="store_true", help="also time SB3's PPO")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--threads", type=int, default=1, help="torch threads of the update (0: torch default)"
+    )
+    parser.add_argument(
+        "--collect-threads",
+        type=int,
+        default=1,
+        help="torch threads while collecting (0: same as the update)",
+    )
+    parser.add_argument("--chunk-len", type=int, default=32, help="frame-aware chunk length")
 
 
 def _train_cfg(args):
@@ -38,8 +48,14 @@ def _train_cfg(args):
             "num_envs": args.num_envs,
             "total_timesteps": 10**9,
             "model": {"name": args.model},
-            "ppo": {"n_steps": args.n_steps, "n_epochs": args.epochs},
+            "ppo": {
+                "n_steps": args.n_steps,
+                "n_epochs": args.epochs,
+                "chunk_len": args.chunk_len,
+            },
             "curriculum": {"stages": [args.env]},
+            "torch_threads": args.threads,
+            "collect_threads": args.collect_threads,
             "log": {"csv": False, "tensorboard": False, "progress_bar": False},
         },
     )
@@ -111,6 +127,8 @@ def run(args) -> dict[str, Any]:
     import torch
 
     cfg = _train_cfg(args)
+    if cfg.torch_threads:
+        torch.set_num_threads(cfg.torch_threads)
     result: dict[str, Any] = {
         "env_id": args.env,
         "model": args.model,
@@ -119,6 +137,8 @@ def run(args) -> dict[str, Any]:
         "n_epochs": args.epochs,
         "minibatch_size": cfg.ppo.minibatch_size,
         "torch_threads": torch.get_num_threads(),
+        "collect_threads": cfg.collect_threads,
+        "chunk_len": cfg.ppo.chunk_len,
     }
     result["env_steps_per_s"] = round(measure_ours(cfg, args.updates), 1)
     if args.vs_sb3:

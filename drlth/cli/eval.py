@@ -19,6 +19,12 @@ def register(sub) -> None:
     p.add_argument("--weather", default="", help="weather: sunny, night, fog, rain")
     p.add_argument("--episodes", type=int, default=20, help="episodes per cell (default 20)")
     p.add_argument("--seed-offset", type=int, default=0, help="first evaluation seed offset")
+    p.add_argument(
+        "--split",
+        choices=("eval", "tuning"),
+        default="eval",
+        help="seed range: eval (1_000_000 + i) or tuning (990_000 + i, for tuning planners)",
+    )
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes")
     p.add_argument("--out", help="folder for episodes.csv, trajectories/, summary.json")
     p.add_argument("--record-alphas", action="store_true", help="record the policy's alphas")
@@ -70,6 +76,7 @@ def run(args) -> int:
             method=args.method,
             record_alphas=args.record_alphas,
             progress=not args.no_progress,
+            split=args.split,
         )
         all_rows += rows
         sums.append(s)

@@ -11,6 +11,9 @@ Training, validation and evaluation seed ranges are disjoint:
 * validation: ``[EVAL_SEED_BASE - VALIDATION_SEEDS, EVAL_SEED_BASE)``;
 * evaluation: ``[EVAL_SEED_BASE, ...)``.
 
+Planner tuning uses the first seeds of the validation range
+(:func:`tuning_seeds`, ``split="tuning"``), never evaluation seeds.
+
 Every method meets the same scenes (paired comparison). Episodes are split
 into chunks run by worker processes (``spawn``); rows are sorted by seed, so
 the records do not depend on the number of workers.
@@ -54,6 +57,22 @@ def eval_seeds(episodes: int, seed_offset: int = 0) -> list[int]:
     if seed_offset < 0:
         raise ConfigError(f"--seed-offset must be >= 0, got {seed_offset}")
     return [EVAL_SEED_BASE + seed_offset + i for i in range(episodes)]
+
+
+def tuning_seeds(episodes: int, seed_offset: int = 0) -> list[int]:
+    """Seeds of ``episodes`` tuning episodes: the validation range, from its start."""
+    if episodes < 1:
+        raise ConfigError(f"--episodes must be >= 1, got {episodes}")
+    if seed_offset < 0 or seed_offset + episodes > VALIDATION_SEEDS:
+        raise ConfigError(
+            f"tuning seeds must stay in the validation range: offset + episodes <= "
+            f"{VALIDATION_SEEDS}, got {seed_offset} + {episodes}"
+        )
+    base = EVAL_SEED_BASE - VALIDATION_SEEDS
+    return [base + seed_offset + i for i in range(episodes)]
+
+
+SPLITS = {"eval": eval_seeds, "tuning": tuning_seeds}
 
 
 @dataclass(frozen=True)
@@ -206,7 +225,23 @@ def run_episode(env, policy, seed: int, record_alphas: bool = False):
     return m, traj, ret
 
 
+def _numba_threads(n: int | None) -> int | None:
+    """Set Numba's thread count of this thread to ``n``; returns the previous one (None: no-op)."""
+    if n is None:
+        return None
+    try:
+        import numba
+    except ImportError:  # pragma: no cover (numba is a dependency)
+        return None
+    prev = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+    return prev
+
+
 def _run_chunk(policy_spec: PolicySpec, env_spec: EnvSpec, seeds: list[int], record_alphas: bool):
+    # One env per process: the sensors' parallel kernel gains nothing from threads
+    # there, and on a loaded machine its thread launches cost 5-10x the step itself.
+    prev = _numba_threads(1)
     policy = build_policy(policy_spec)
     env = make_env(env_spec, tuple(getattr(policy, "obs_keys", ())))
     out = []
@@ -218,6 +253,7 @@ def _run_chunk(policy_spec: PolicySpec, env_spec: EnvSpec, seeds: list[int], rec
         close = getattr(env, "close", None)
         if close:
             close()
+        _numba_threads(prev)
     return out
 
 
@@ -248,14 +284,20 @@ def evaluate(
     method: str | None = None,
     record_alphas: bool = False,
     progress: bool = True,
+    split: str = "eval",
 ) -> tuple[list[dict], dict]:
     """Evaluate one cell. Returns (episode rows sorted by seed, summary record).
+
+    ``split`` picks the seed range: ``"eval"`` (:func:`eval_seeds`) or
+    ``"tuning"`` (:func:`tuning_seeds`, for tuning planners honestly).
 
     With ``out_dir`` the trajectories go to ``out_dir/trajectories/`` (the
     caller writes ``episodes.csv`` and ``summary.json`` once all cells ran,
     see :func:`write_outputs`).
     """
-    seeds = eval_seeds(episodes, seed_offset)
+    if split not in SPLITS:
+        raise ConfigError(f"unknown seed split {split!r}; expected one of {', '.join(SPLITS)}")
+    seeds = SPLITS[split](episodes, seed_offset)
     workers = max(1, min(workers or os.cpu_count() or 1, len(seeds)))
     label = method or method_label(policy_spec)
     n_chunks = min(len(seeds), workers * 2)

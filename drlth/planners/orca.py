@@ -8,7 +8,11 @@ avoidance", 2011) as in RVO2; this is an independent, scalar, float64
 implementation for one robot. The robot is a disc circumscribing its 2.2 m x
 1.5 m footprint. Nearby LiDAR hits enter as static discs (full
 responsibility), agents as moving discs: pedestrians, who avoid too, take half
-of the avoidance (``ped_responsibility``), every other class none.
+of the avoidance (``ped_responsibility``), every other class none. Static
+obstacles and stopped vehicles come from the LiDAR only, moving vehicles as
+chains of discs (:func:`~drlth.planners.base.moving_discs`). With ``bev`` in
+the observation, the nearest cells the LiDAR saw off the road
+(:func:`~drlth.planners.base.known_offroad`) enter as static points too.
 
 Unicycle conversion: with u the ORCA velocity in the robot frame at angle
 theta from the heading, ``w = clip(theta / turn_time_s)``,
@@ -28,9 +32,11 @@ from drlth.planners.base import (
     V_MAX,
     clip_action,
     goal_xy,
+    known_offroad,
     lidar_points,
+    moving_discs,
+    offroad_points,
     require,
-    valid_agents,
     velocity,
 )
 
@@ -51,9 +57,14 @@ class ORCAConfig:
     max_lidar_points: int = 12  #: nearest LiDAR hits considered
     lidar_dist_m: float = 5.0  #: LiDAR hits farther than this are ignored [m]
     lidar_point_radius_m: float = 0.05  #: radius given to a LiDAR hit [m]
+    use_bev: bool = True  #: road edges seen in ``bev`` enter as static points (when given)
+    max_offroad_points: int = 12  #: nearest known off-road BEV cells considered
+    offroad_dist_m: float = 4.0  #: off-road cells farther than this are ignored [m]
     ped_responsibility: float = 0.5  #: share of avoidance the robot takes vs a pedestrian
     turn_time_s: float = 0.6  #: heading error is corrected in about this time [s]
     slow_radius_m: float = 2.0  #: v_pref scales down linearly inside this goal distance [m]
+    road_guard_s: float = 1.0  #: the command's footprint must stay on the road this long [s]
+    road_margin_m: float = 0.1  #: footprint inflation for the road guard [m]
 
 
 def _det(a, b) -> float:
@@ -196,6 +207,9 @@ class ORCAPlanner:
 
     def __init__(self, config: ORCAConfig | None = None):
         self.config = config or ORCAConfig()
+        from drlth.planners.dwa import footprint_perimeter
+
+        self._fp = footprint_perimeter(self.config.road_margin_m)
 
     def reset(self, seed: int | None = None) -> None:
         """No internal state."""
@@ -211,12 +225,16 @@ class ORCAPlanner:
         v0, _ = velocity(obs)
         v_self = (v0, 0.0)
         lines = []
-        pts = lidar_points(obs["ranges"])
-        if pts.shape[0]:
+        static = [(lidar_points(obs["ranges"]), cfg.max_lidar_points, cfg.lidar_dist_m)]
+        if cfg.use_bev and "bev" in obs:
+            off = offroad_points(known_offroad(obs["bev"], obs["ranges"]))
+            static.append((off, cfg.max_offroad_points, cfg.offroad_dist_m))
+        for pts, n_max, d_max in static:
+            if not pts.shape[0]:
+                continue
             d = np.hypot(pts[:, 0], pts[:, 1])
-            order = np.argsort(d)[: cfg.max_lidar_points]
-            for k in order:
-                if d[k] > cfg.lidar_dist_m:
+            for k in np.argsort(d)[:n_max]:
+                if d[k] > d_max:
                     break
                 lines.append(
                     orca_line(
@@ -229,7 +247,7 @@ class ORCAPlanner:
                         1.0,
                     )
                 )
-        ag = valid_agents(obs["agents"])
+        ag = moving_discs(obs["agents"])
         if ag.shape[0]:
             d = np.hypot(ag[:, 0], ag[:, 1])
             for k in np.argsort(d)[: cfg.max_neighbors]:
@@ -245,7 +263,13 @@ class ORCAPlanner:
         return solve_orca(lines, pref, min(cfg.v_pref, V_MAX))
 
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """(2,) float32 [v, w]: the ORCA velocity turned into a unicycle command."""
+        """(2,) float32 [v, w]: the ORCA velocity turned into a unicycle command.
+
+        Road guard (with ``bev``): the first of (v, w), (v/2, w), ..., (v/16, w),
+        (0, w), (0, w/2), (0, 0) whose footprint stays off the known off-road
+        cells for ``road_guard_s`` (else the stop); the unicycle otherwise cuts
+        across the kerb while it turns, or sweeps it with a corner turning in place.
+        """
         ux, uy = self.holonomic_velocity(obs)
         speed = math.hypot(ux, uy)
         if speed < 1e-6:
@@ -253,4 +277,29 @@ class ORCAPlanner:
         theta = math.atan2(uy, ux)
         w = theta / self.config.turn_time_s
         v = speed * math.cos(theta) if abs(theta) < math.pi / 2 else 0.0
+        cfg = self.config
+        if cfg.use_bev and "bev" in obs and v > 0.0 and cfg.road_guard_s > 0:
+            from drlth.planners.dwa import rollout_checks
+
+            off = known_offroad(obs["bev"], obs["ranges"])
+            wc = min(max(w, -1.0), 1.0)
+            times = np.linspace(0.1, cfg.road_guard_s, max(2, int(round(cfg.road_guard_s / 0.1))))
+            cv = np.array([v * 0.5**k for k in range(5)] + [0.0, 0.0, 0.0])
+            cw = np.array([wc] * 6 + [0.5 * wc, 0.0])
+            _, _, off_k = rollout_checks(
+                cv,
+                cw,
+                times,
+                np.zeros((0, 2)),
+                np.zeros((0, 6)),
+                self._fp,
+                off,
+                30.0 / off.shape[0],
+                HALF_LENGTH,
+                HALF_WIDTH,
+                0.0,
+            )
+            ok = np.nonzero(off_k >= times.shape[0])[0]
+            k = int(ok[0]) if ok.size else len(cv) - 1
+            v, w = float(cv[k]), float(cw[k])
         return clip_action(v, w)

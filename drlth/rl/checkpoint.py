@@ -303,3 +303,13 @@ def find_latest(root: str | Path) -> Path:
             errors.append(str(exc))
     detail = "; ".join(errors) if errors else "none found"
     raise CheckpointError(f"no usable checkpoint under {root}: {detail}")
+
+
+def load_policy(path: str | Path, threads: int = 1):
+    """The deterministic :class:`~drlth.rl.policy.TrainedPolicy` of a checkpoint directory.
+
+    Used by ``drlth eval --checkpoint DIR``; see :func:`drlth.rl.policy.load_policy`.
+    """
+    from drlth.rl.policy import load_policy as _load
+
+    return _load(path, threads=threads)

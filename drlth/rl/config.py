@@ -125,6 +125,11 @@ class TrainConfig:
     """Extra keyword arguments of drlth.envs.make_vec."""
     model: dict[str, Any] = field(default_factory=lambda: {"name": "drlth"})
     """drlth.models.ModelConfig fields (loaded strictly when the model is built)."""
+    init_weights: str | None = None
+    """Directory of a network (``config.json`` + ``model.safetensors``, a trainer checkpoint or
+    a run) whose weights start a new run, e.g. the behaviour-cloning warm start of
+    :mod:`drlth.rl.bc` (*decision*; null: random init). Its architecture must equal
+    ``model``'s; ``log_std`` is taken from it too. Ignored on resume."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO hyperparameters."""
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
@@ -135,6 +140,10 @@ class TrainConfig:
     """Most recent checkpoints kept on disk."""
     torch_threads: int = 0
     """torch.set_num_threads (0: leave torch's default)."""
+    collect_threads: int = 1
+    """torch threads while collecting rollouts (0: same as for the update). Acting encodes
+    only ``num_envs`` frames per step, which runs fastest on one thread (*decision*,
+    measured in docs/TRAINING.md)."""
     log: LogConfig = field(default_factory=LogConfig)
     """Logging options."""
 

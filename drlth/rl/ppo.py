@@ -21,7 +21,9 @@ with sequences [B, T, F].
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -262,7 +264,24 @@ def _encode_newest(model, obs: dict[str, np.ndarray]) -> tuple[torch.Tensor, tor
     )
 
 
-@torch.no_grad()
+@contextlib.contextmanager
+def torch_threads(n: int) -> Iterator[None]:
+    """Run the block with ``torch.set_num_threads(n)`` (``n <= 0``: leave as is), then restore.
+
+    Acting encodes only E frames per step; on a small shared CPU such small
+    kernels run fastest on one thread (OpenMP barriers dominate otherwise, and
+    cost far more when another process holds a core: measured in docs/TRAINING.md).
+    """
+    old = torch.get_num_threads()
+    if n > 0 and n != old:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        if n > 0 and n != old:
+            torch.set_num_threads(old)
+
+
 def collect(
     env,
     model: torch.nn.Module,
@@ -270,17 +289,25 @@ def collect(
     state: RolloutState,
     gamma: float,
     generator: torch.Generator,
+    threads: int = 0,
 ) -> tuple[np.ndarray, list[Episode]]:
     """Fill ``storage`` with one rollout, encoding only the newest frame per step.
 
     On time-limit truncation the value of ``info["final_obs"]`` is bootstrapped
-    into the reward (``r += gamma * V(s_final)``), as SB3 does.
+    into the reward (``r += gamma * V(s_final)``), as SB3 does. Runs under
+    :func:`torch.inference_mode` (no autograd bookkeeping).
 
     :param env: a VectorEnv with same-step autoreset.
     :param generator: torch RNG of the action noise.
+    :param threads: torch threads while collecting (0: leave the current setting).
     :returns: (last_value [E] for GAE, finished episodes).
     :raises SensorDataError: on a non-finite observation.
     """
+    with torch_threads(threads), torch.inference_mode():
+        return _collect(env, model, storage, state, gamma, generator)
+
+
+def _collect(env, model, storage, state, gamma, generator):
     model.eval()
     E = storage.num_envs
     episodes: list[Episode] = []

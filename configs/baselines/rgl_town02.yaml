@@ -1,0 +1,34 @@
+# RGL on Town02 with the same env-step budget as configs/drlth_town02.yaml (2M steps).
+# the PPO runs; stage 1 of the curriculum only (RGL has no curriculum stage switch here).
+# imitation warm start on 200k control steps of DWA demonstrations.
+# Run: python -m drlth.rl.rgl train configs/baselines/rgl.yaml --out runs/rgl
+seed: 0
+env_id: DRLTH/Town02-Stage1-v0
+num_envs: 8
+act:
+  speeds: 5                 # RGL: 5 exponentially spaced speeds
+  rotations: 16             # RGL: 16 headings, here angular rates in [-1, 1] rad/s
+  gamma: 0.9                # RGL
+  v_pref: 2.0
+  action_repeat: 2          # decision every 0.2 s
+  propagation: constant_velocity
+  edge_rays: 16             # departure: road-edge points from the BEV
+imitation:
+  planner: dwa
+  env_steps: 4000
+  epochs: 20
+  learning_rate: 1.0e-3     # RGL
+  batch_size: 100           # RGL
+rl:
+  env_steps: 2000000
+  learning_rate: 1.0e-3
+  batch_size: 100           # RGL
+  replay_size: 100000    # RGL
+  gradient_steps: 1
+  target_update: 250
+  epsilon_start: 0.5        # RGL
+  epsilon_end: 0.1          # RGL
+  epsilon_decay_fraction: 0.4
+  warmup: 500
+torch_threads: 1
+log_every: 50
