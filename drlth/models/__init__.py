@@ -30,3 +30,6 @@ __all__ = [
     "register_model",
     "roll_cache",
 ]
+
+# Registers the paper's baselines (mmrl, alvo, rgl) in MODELS; after the core names on purpose.
+import drlth.models.baselines  # noqa: E402, F401

@@ -308,8 +308,12 @@ def find_latest(root: str | Path) -> Path:
 def load_policy(path: str | Path, threads: int = 1):
     """The deterministic :class:`~drlth.rl.policy.TrainedPolicy` of a checkpoint directory.
 
-    Used by ``drlth eval --checkpoint DIR``; see :func:`drlth.rl.policy.load_policy`.
+    Used by ``drlth eval --checkpoint DIR``; see :func:`drlth.rl.policy.load_policy`. RGL
+    checkpoints (``"algo": "rgl"``) load as :class:`drlth.rl.rgl.RGLPolicy`.
     """
     from drlth.rl.policy import load_policy as _load
+    from drlth.rl.rgl import is_rgl_checkpoint, load_rgl_policy
 
+    if is_rgl_checkpoint(path):
+        return load_rgl_policy(path)
     return _load(path, threads=threads)
