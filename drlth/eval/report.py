@@ -7,8 +7,8 @@ Inputs (each ``--runs`` folder is searched recursively):
   ``step``, ``env_steps``) and a return column (``return_mean``,
   ``episode_return_mean``, ``ep_return_mean``, ``reward_mean``, ``mean_return``).
 
-Outputs in ``--out``: ``table2|table3|table4.{md,tex,csv}``, ``summary.csv``
-(every cell with its intervals) and the figures ``reward_curves.png``,
+Outputs in ``--out``: ``table2|table3|table4.{md,tex,csv}``, ``summary.csv`` and
+``summary.md`` (every cell with its intervals) and the figures ``reward_curves.png``,
 ``density_sr_at.png``, ``alphas_weather.png``, ``trajectories_<town>_task<k>.png``.
 Each missing input is skipped with a message; nothing here raises on absent data.
 """
@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from drlth.errors import DrlthError
-from drlth.eval.metrics import summarize
+from drlth.eval.metrics import COLLISION_CLASSES, summarize
 from drlth.eval.records import CELL_KEYS, read_episodes_csv, read_trajectory_csv
-from drlth.eval.tables import table2, table3, table4
+from drlth.eval.tables import TOWN_ORDER, table2, table3, table4
 
 STEP_COLUMNS = ("global_step", "step", "env_steps", "timesteps")
 RETURN_COLUMNS = (
@@ -102,6 +102,64 @@ def summary_rows(rows: list[dict]) -> list[dict]:
     for key, rs in cells.items():
         out.append({**dict(zip(CELL_KEYS, key)), **summarize(rs)})
     return out
+
+
+def _ci(x: float, lo: float, hi: float, nd: int) -> str:
+    if x is None or not math.isfinite(x):
+        return "-"
+    return f"{x:.{nd}f} [{lo:.{nd}f}, {hi:.{nd}f}]"
+
+
+def summary_markdown(sums: list[dict]) -> str:
+    """Every cell with its 95 % intervals (Wilson for SR, bootstrap for AT) and failure counts.
+
+    Rows are sorted by method, then Table II cells (town, task) before density levels.
+    """
+    town_rank = {t: i for i, t in enumerate(TOWN_ORDER)}
+
+    def key(s):
+        dens = s.get("density")
+        return (
+            s["method"],
+            dens is not None,
+            town_rank.get(s.get("town") or "", len(TOWN_ORDER)),
+            s.get("town") or "",
+            s.get("task") or 0,
+            dens if dens is not None else 0.0,
+            s.get("weather") or "",
+        )
+
+    head = (
+        "| Method | Town | Task | Density | Weather | SR | SR 95 % (Wilson)"
+        " | AT [s] (95 % bootstrap) | ALV [m/s] | AAV [rad/s] | PS [rad/step]"
+        " | collisions p/c/v/s/o | timeouts |"
+    )
+    lines = [
+        "**Every evaluated cell with 95 % intervals** (AT, ALV, AAV, PS over successful episodes)",
+        "",
+        head,
+        "|:---|:---|---:|---:|:---|---:|---:|---:|---:|---:|---:|:---|---:|",
+    ]
+    for s in sorted(sums, key=key):
+        dens = s.get("density")
+        coll = "/".join(str(s[f"collision_{c}"]) for c in COLLISION_CLASSES)
+        cells = [
+            s["method"],
+            s.get("town") or "-",
+            "-" if s.get("task") is None else str(s["task"]),
+            "-" if dens is None else f"{dens:.1f}",
+            s.get("weather") or "-",
+            f"{s['success']}/{s['episodes']}",
+            f"[{s['sr_lo']:.2f}, {s['sr_hi']:.2f}]",
+            _ci(s["at_s"], s["at_s_lo"], s["at_s_hi"], 1),
+            _ci(s["alv"], s["alv_lo"], s["alv_hi"], 2),
+            _ci(s["aav"], s["aav_lo"], s["aav_hi"], 2),
+            _ci(s["ps"], s["ps_lo"], s["ps_hi"], 3),
+            coll,
+            str(s["timeout"]),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _plt():
@@ -276,7 +334,8 @@ def build_report(run_dirs, out_dir) -> list[str]:
             wr = csv.DictWriter(f, fieldnames=keys)
             wr.writeheader()
             wr.writerows(sums)
-        msgs.append("wrote summary.csv")
+        (out / "summary.md").write_text(summary_markdown(sums))
+        msgs.append("wrote summary.csv/.md")
     msgs.append(fig_reward_curves(logs, out))
     msgs.append(fig_density(sums, out))
     msgs.append(fig_alphas(rows, out))

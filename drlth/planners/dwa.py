@@ -42,6 +42,7 @@ import numpy as np
 from numba import njit
 
 from drlth.planners.base import (
+    CYCLIST,
     HALF_LENGTH,
     HALF_WIDTH,
     PEDESTRIAN,
@@ -86,6 +87,10 @@ class DWAConfig:
     stuck_s: float = 3.0  #: stopped (v < 0.05 m/s) this long counts as stuck [s]
     stuck_agent_horizon_s: float = 0.5  #: agent prediction horizon while stuck [s]
     control_dt: float = 0.1  #: control period, to count the stopped time [s]
+    #: when >= 0, LiDAR hits within a pedestrian's or cyclist's disc plus this margin are
+    #: left to the disc's prediction, not kept as static points; off (< 0) by default:
+    #: 0.15 m did not raise the tuning SR (docs/EVALUATION.md, tuning log) [m]
+    agent_hit_margin_m: float = -1.0
 
 
 def footprint_distance(px, py, pose_x, pose_y, pose_yaw) -> np.ndarray:
@@ -199,6 +204,23 @@ def rollout_checks(vs, ws, times, pts, discs, fp, off, cell, hl, hw, agent_horiz
     return clear, ped_clear, off_k
 
 
+def drop_agent_hits(pts: np.ndarray, discs: np.ndarray, margin_m: float) -> np.ndarray:
+    """LiDAR hits [N, 2] without those on a pedestrian or cyclist disc (radius + ``margin_m``).
+
+    Those agents are predicted by their discs; kept as static points as well, a
+    pedestrian would block the place it is leaving and a waiting robot could not
+    creep on after a crowd. Vehicles (their outline is not a disc) keep their hits.
+    """
+    if margin_m < 0 or not pts.shape[0] or not discs.shape[0]:
+        return pts
+    d = discs[(discs[:, 5] == PEDESTRIAN) | (discs[:, 5] == CYCLIST)]
+    if not d.shape[0]:
+        return pts
+    dist = np.hypot(pts[:, None, 0] - d[None, :, 0], pts[:, None, 1] - d[None, :, 1])  # [N, M]
+    keep = (dist - d[None, :, 4]).min(axis=1) > margin_m
+    return np.ascontiguousarray(pts[keep])
+
+
 class DWAPlanner:
     """ROS-style dynamic window local planner following the route's subgoals."""
 
@@ -249,6 +271,7 @@ class DWAPlanner:
         reach = V_MAX * cfg.horizon_s + math.hypot(HALF_LENGTH, HALF_WIDTH) + cfg.clearance_cap_m
         pts = np.ascontiguousarray(pts[np.hypot(pts[:, 0], pts[:, 1]) < reach])
         discs = moving_discs(obs["agents"])  # [M, 6]
+        pts = drop_agent_hits(pts, discs, cfg.agent_hit_margin_m)
         if cfg.use_bev and "bev" in obs:
             off = known_offroad(obs["bev"], obs["ranges"])
         else:

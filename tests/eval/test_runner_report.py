@@ -8,7 +8,7 @@ import pytest
 from drlth.errors import CheckpointError, ConfigError
 from drlth.eval.metrics import episode_metrics
 from drlth.eval.records import read_episodes_csv, read_trajectory_csv
-from drlth.eval.report import build_report
+from drlth.eval.report import build_report, summary_markdown, summary_rows
 from drlth.eval.runner import (
     EVAL_SEED_BASE,
     EnvSpec,
@@ -159,4 +159,25 @@ def test_report_from_eval_and_training_log(tmp_path):
     out = tmp_path / "rep"
     assert (out / "table2.md").is_file() and (out / "reward_curves.png").is_file()
     assert (out / "trajectories_Town02_task2.png").is_file()
+    assert (out / "summary.md").read_text().count("| route | Town02 | 2 |") == 1
     assert any("skipped table3" in m for m in msgs)
+
+
+def test_summary_markdown_intervals_and_counts():
+    sums = summary_rows(_fixed_rows())
+    lines = summary_markdown(sums).splitlines()
+    body = [ln for ln in lines if ln.startswith("| ") and not ln.startswith("| Method")]
+    assert len(body) == 6
+    # method order, Table II cells (Town02 before Town01) before density levels
+    assert [ln.split(" | ")[0:4] for ln in body[:3]] == [
+        ["| DRL-TH", "Town02", "1", "-"],
+        ["| DRL-TH", "Town02", "-", "0.0"],
+        ["| DRL-TH", "Town02", "-", "0.5"],
+    ]
+    first = body[0].split(" | ")
+    assert first[5] == "19/20" and first[6] == "[0.76, 0.99]"  # Wilson 19/20 (EVALUATION.md)
+    at = float(first[7].split(" ")[0])
+    assert at == pytest.approx(69.0, abs=0.05)  # mean of 60..78
+    assert first[11] == "1/0/0/0/0" and first[12] == "0 |"  # seed 19 is odd: a collision
+    dwa01 = next(ln for ln in body if "| dwa | Town01 | 2 |" in ln).split(" | ")
+    assert dwa01[5] == "5/20" and dwa01[11] == "8/0/0/0/0" and dwa01[12] == "7 |"

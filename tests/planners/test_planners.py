@@ -112,3 +112,16 @@ def test_orca_head_on_constraint():
     assert math.hypot(*v) <= 2.0 + 1e-9
     # no constraint: the preferred velocity is returned, clipped to the speed disc
     assert solve_orca([], (3.0, 4.0), 2.0) == pytest.approx((1.2, 1.6))
+
+
+def test_drop_agent_hits_only_on_pedestrian_and_cyclist_discs():
+    from drlth.planners.dwa import drop_agent_hits
+
+    pts = np.array([[3.0, 0.0], [3.4, 0.0], [0.0, 5.0], [6.0, 0.0], [3.7, 0.0]])
+    # px, py, vx, vy, radius, class: a pedestrian at (3, 0) r 0.3, a vehicle disc at (0, 5)
+    discs = np.array([[3.0, 0.0, 1.0, 0.0, 0.3, 1.0], [0.0, 5.0, 2.0, 0.0, 1.0, 3.0]])
+    kept = drop_agent_hits(pts, discs, 0.15)
+    # (3, 0) inside, (3.4, 0) 0.1 m outside the disc: dropped; (3.7, 0) 0.4 m out: kept
+    assert kept.tolist() == [[0.0, 5.0], [6.0, 0.0], [3.7, 0.0]]
+    assert drop_agent_hits(pts, discs, -1.0).shape == (5, 2)
+    assert drop_agent_hits(pts, discs[1:], 0.15).shape == (5, 2)
