@@ -1,4 +1,4 @@
-"""``drlth train CONFIG [--resume RUN] [--out DIR]``: train a policy with PPO."""
+"""``drlth train CONFIG [--resume RUN] [--out DIR] [--max-minutes M]``: train with PPO."""
 
 from __future__ import annotations
 
@@ -14,6 +14,12 @@ def register(sub) -> None:
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/<config>-<time>)")
     p.add_argument(
         "--max-updates", type=int, default=None, help="stop after this many updates (for tests)"
+    )
+    p.add_argument(
+        "--max-minutes",
+        type=float,
+        default=None,
+        help="stop (with a checkpoint) after the update that passes this wall time",
     )
     p.set_defaults(func=run)
 
@@ -31,7 +37,8 @@ def run(args) -> int:
         out = args.out or f"runs/{Path(args.config).stem}-{time.strftime('%Y%m%d-%H%M%S')}"
         trainer = Trainer.create(cfg, out)
     try:
-        trainer.train(max_updates=args.max_updates)
+        max_s = None if args.max_minutes is None else 60.0 * args.max_minutes
+        trainer.train(max_updates=args.max_updates, max_seconds=max_s)
     finally:
         trainer.close()
     print(f"run: {trainer.run_dir} ({trainer.global_step} env steps, {trainer.updates} updates)")

@@ -47,31 +47,47 @@ def collect_demos(
     noise_std: tuple[float, float] = (0.2, 0.2),
     seed: int = 0,
     gamma: float = 0.99,
+    teacher=None,
+    student_factory=None,
 ) -> tuple[FrameRolloutStorage, dict]:
     """Run ``expert`` (+ noise) in a VectorEnv (history 1) for ``n_steps`` steps per env.
 
     :param expert_factory: ``() -> Policy`` (one per env; ``act(obs_row) -> (2,)``).
     :param noise_std: std of the Gaussian noise added to (v, w) before the env step.
+    :param teacher: a batched teacher (``act() -> [E, 2]``, e.g.
+        :class:`drlth.rl.teacher.PrivilegedTeacher`) used instead of ``expert_factory``.
+    :param student_factory: ``() -> Policy`` (one per env): when given, the *student's*
+        action (+ noise) is executed and the teacher's is the label (DAgger, Ross et al.
+        2011), so the data covers the states the student drives into.
     :returns: (storage with obs, ``actions`` = clean expert labels, ``returns`` = discounted
         returns of the executed actions; summary dict: episodes, success rate, seconds).
     """
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     E = env.num_envs
-    experts = [expert_factory() for _ in range(E)]
+    experts = [expert_factory() for _ in range(E)] if teacher is None else []
+    students = [student_factory() for _ in range(E)] if student_factory is not None else []
     st = FrameRolloutStorage(E, n_steps, 6, obs["fpv"].shape[2:], obs["bev"].shape[2:])
     age = np.zeros(E, np.int64)
     succ, n_ep = 0, 0
     t0 = time.perf_counter()
     for t in range(n_steps):
         st.put_obs(t, obs, age)
-        label = np.stack(
-            [
-                experts[e].act({"goal": obs["goal"][e], "velocity": obs["velocity"][e]})
-                for e in range(E)
-            ]
-        ).astype(np.float32)
-        act = np.clip(label + rng.normal(0.0, noise_std, (E, 2)), ACTION_LOW, ACTION_HIGH)
+        if teacher is not None:
+            label = np.asarray(teacher.act(), np.float32)
+        else:
+            label = np.stack(
+                [
+                    experts[e].act({"goal": obs["goal"][e], "velocity": obs["velocity"][e]})
+                    for e in range(E)
+                ]
+            ).astype(np.float32)
+        base = label
+        if students:
+            base = np.stack(
+                [students[e].act({k: obs[k][e] for k in students[e].obs_keys}) for e in range(E)]
+            ).astype(np.float32)
+        act = np.clip(base + rng.normal(0.0, noise_std, (E, 2)), ACTION_LOW, ACTION_HIGH)
         obs, rew, term, trunc, info = env.step(act.astype(np.float32))
         done = np.asarray(term, bool) | np.asarray(trunc, bool)
         st.put_step(t, label, np.zeros(E), np.zeros(E), np.asarray(rew, np.float32), done)
@@ -80,7 +96,10 @@ def collect_demos(
             succ += int(np.sum(final_info_value(info, "is_success", rows, False).astype(bool)))
             n_ep += rows.size
             for e in rows:
-                experts[e].reset()
+                if experts:
+                    experts[e].reset()
+                if students:
+                    students[e].reset()
         age = np.where(done, 0, age + 1)
     _, st.returns[:] = compute_gae(
         st.rewards, np.zeros_like(st.rewards), st.dones, np.zeros(E, np.float32), gamma, 1.0
@@ -106,22 +125,34 @@ def fit_bc(
 ) -> list[dict]:
     """Fit mean and value of ``model`` to the labels in ``st`` (module docstring's loss).
 
+    :param st: one storage or a list of them (DAgger's aggregated data sets).
+
     :returns: one dict per epoch (mean action MSE, value MSE, seconds).
     """
     rng = np.random.default_rng(seed)
     opt = torch.optim.Adam(model.parameters(), lr=lr, eps=1e-5)
-    a_var = torch.from_numpy(np.maximum(st.actions.reshape(-1, 2).var(0), 1e-2))  # [2]
-    g_var = float(max(st.returns.var(), 1e-2))
-    chunks = st.chunks(chunk_len)
+    stores = list(st) if isinstance(st, (list, tuple)) else [st]
+    all_a = np.concatenate([x.actions.reshape(-1, 2) for x in stores])
+    all_g = np.concatenate([x.returns.reshape(-1) for x in stores])
+    a_var = torch.from_numpy(np.maximum(all_a.var(0), 1e-2))  # [2]
+    g_var = float(max(all_g.var(), 1e-2))
     per_mb = minibatch_size // chunk_len
     hist = []
     model.train()
     for ep in range(epochs):
         t0 = time.perf_counter()
-        order = rng.permutation(len(chunks))
+        # shuffle the chunks of each storage; minibatches never mix storages, and their
+        # order is shuffled too when there are several
+        groups = []
+        for i, x in enumerate(stores):
+            ch = x.chunks(chunk_len)
+            ch = ch[rng.permutation(len(ch))]
+            groups += [(i, ch[j : j + per_mb]) for j in range(0, len(ch), per_mb)]
+        order = range(len(groups)) if len(stores) == 1 else rng.permutation(len(groups))
         a_err, v_err, n = 0.0, 0.0, 0
-        for s in range(0, len(order), per_mb):
-            b = st.chunk_batch(chunks[order[s : s + per_mb]], chunk_len)
+        for g in order:
+            i, ch = groups[g]
+            b = stores[i].chunk_batch(ch, chunk_len)
             out = evaluate_batch(model, b)
             da = (out.mean - torch.from_numpy(b["actions"])) ** 2  # [B, 2]
             dv = (out.value - torch.from_numpy(b["returns"])) ** 2  # [B]
@@ -157,7 +188,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default="runs/bc")
+    ap.add_argument(
+        "--teacher",
+        choices=("privileged", "route"),
+        default="privileged",
+        help="privileged: drlth.rl.teacher (reads the simulator state); route: RouteFollower",
+    )
+    ap.add_argument("--noise", type=float, nargs=2, default=(0.2, 0.2), help="DART noise std")
+    ap.add_argument(
+        "--dagger",
+        metavar="POLICY",
+        help="DAgger round: also run this policy (a model or checkpoint directory) with the "
+        "teacher's labels, and fit it (its weights as the start) on both data sets",
+    )
+    ap.add_argument("--dagger-steps", type=int, default=4096, help="student steps per env")
+    ap.add_argument("--dagger-noise", type=float, nargs=2, default=(0.05, 0.05))
     a = ap.parse_args(argv)
+    if a.dagger and a.teacher != "privileged":
+        ap.error("--dagger needs --teacher privileged")
     from drlth.envs import make_vec
     from drlth.models import ModelConfig, build_model
     from drlth.models.checkpoint import save_model
@@ -167,16 +215,45 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     env = make_vec(a.env, num_envs=a.num_envs, seed=a.seed, history=1)
-    st, summary = collect_demos(env, RouteFollower, a.steps, seed=a.seed)
-    env.close()
-    print(json.dumps({"demos": summary}), flush=True)
-    torch.manual_seed(a.seed)
-    model = build_model(ModelConfig(name="drlth", log_std_init=a.log_std))
-    hist = fit_bc(model, st, epochs=a.epochs, lr=a.lr, seed=a.seed)
-    save_model(model, out / "model")
-    (out / "bc.json").write_text(
-        json.dumps({"args": vars(a), "demos": summary, "epochs": hist}, indent=2)
+    teacher = None
+    from drlth.rl.teacher import PrivilegedTeacher
+
+    if a.teacher == "privileged":
+        teacher = PrivilegedTeacher(env)
+    st, summary = collect_demos(
+        env, RouteFollower, a.steps, noise_std=tuple(a.noise), seed=a.seed, teacher=teacher
     )
+    print(json.dumps({"demos": summary}), flush=True)
+    data, record = st, {"args": vars(a), "demos": summary}
+    torch.manual_seed(a.seed)
+    if a.dagger:
+        from drlth.models.checkpoint import load_model
+        from drlth.rl.policy import TrainedPolicy
+
+        student = load_model(a.dagger)
+        env.reset(seed=a.seed + 10_000)
+        teacher = PrivilegedTeacher(env)
+        st2, summary2 = collect_demos(
+            env,
+            RouteFollower,
+            a.dagger_steps,
+            noise_std=tuple(a.dagger_noise),
+            seed=a.seed + 10_000,
+            teacher=teacher,
+            student_factory=lambda: TrainedPolicy(student, threads=a.threads),
+        )
+        print(json.dumps({"student": summary2}), flush=True)
+        data, record["student"] = [st, st2], summary2
+        model = student.train()
+        with torch.no_grad():
+            model.log_std.fill_(a.log_std)
+    else:
+        model = build_model(ModelConfig(name="drlth", log_std_init=a.log_std))
+    env.close()
+    hist = fit_bc(model, data, epochs=a.epochs, lr=a.lr, seed=a.seed)
+    save_model(model, out / "model")
+    record["epochs"] = hist
+    (out / "bc.json").write_text(json.dumps(record, indent=2))
     print(out / "model")
     return 0
 

@@ -129,7 +129,11 @@ class TrainConfig:
     """Directory of a network (``config.json`` + ``model.safetensors``, a trainer checkpoint or
     a run) whose weights start a new run, e.g. the behaviour-cloning warm start of
     :mod:`drlth.rl.bc` (*decision*; null: random init). Its architecture must equal
-    ``model``'s; ``log_std`` is taken from it too. Ignored on resume."""
+    ``model``'s; ``log_std`` is taken from it too unless ``init_log_std`` is set. Ignored on
+    resume."""
+    init_log_std: float | None = None
+    """Overrides the ``log_std`` of ``init_weights`` (both action dimensions), e.g. a narrow
+    exploration noise around a cloned policy (*decision*). Ignored without ``init_weights``."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO hyperparameters."""
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
@@ -152,6 +156,8 @@ class TrainConfig:
             raise ConfigError("num_envs, total_timesteps and history must be >= 1")
         if self.checkpoint_every < 1 or self.keep_checkpoints < 1:
             raise ConfigError("checkpoint_every and keep_checkpoints must be >= 1")
+        if self.init_log_std is not None and not -6.0 <= self.init_log_std <= 1.0:
+            raise ConfigError(f"init_log_std must be in [-6, 1], got {self.init_log_std}")
         batch = self.num_envs * self.ppo.n_steps
         if batch % self.ppo.minibatch_size:
             raise ConfigError(

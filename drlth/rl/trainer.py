@@ -160,6 +160,12 @@ class Trainer:
             raise ConfigError(
                 f"init_weights {path} does not fit the run's model {dict(self.cfg.model)}: {exc}"
             ) from None
+        if self.cfg.init_log_std is not None:
+            log_std = getattr(self.model, "log_std", None)
+            if not isinstance(log_std, torch.nn.Parameter):
+                raise ConfigError("init_log_std needs a model with a log_std parameter")
+            with torch.no_grad():
+                log_std.fill_(float(self.cfg.init_log_std))
 
     def close(self) -> None:
         """Close the env and the logs."""
@@ -242,8 +248,9 @@ class Trainer:
         row.update(stats)
         return row
 
-    def train(self, max_updates: int | None = None) -> None:
-        """Train until ``total_timesteps`` (or ``max_updates`` more updates).
+    def train(self, max_updates: int | None = None, max_seconds: float | None = None) -> None:
+        """Train until ``total_timesteps`` (or ``max_updates`` more updates, or until the
+        first update that ends after ``max_seconds`` of wall time in this call; at least one).
 
         Checkpoints every ``checkpoint_every`` updates and at the end. A
         non-finite observation, reward, loss or gradient raises before anything
@@ -258,9 +265,14 @@ class Trainer:
                 total=c.total_timesteps, initial=self.global_step, unit="step", dynamic_ncols=True
             )
         done = 0
+        t_start = time.perf_counter()
         try:
-            while self.global_step < c.total_timesteps and (
-                max_updates is None or done < max_updates
+            while (
+                self.global_step < c.total_timesteps
+                and (max_updates is None or done < max_updates)
+                and (
+                    max_seconds is None or done == 0 or time.perf_counter() - t_start < max_seconds
+                )
             ):
                 row = self.train_update()
                 done += 1

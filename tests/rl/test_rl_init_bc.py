@@ -18,10 +18,11 @@ from drlth.rl.trainer import Trainer
 from .fakes import FakeNavVecEnv, TinyNet, fake_env_factory
 
 
-def _cfg(init, name="drlth"):
+def _cfg(init, name="drlth", **over):
     return load_dataclass(
         TrainConfig,
         {
+            **over,
             "num_envs": 2,
             "model": {"name": name},
             "init_weights": str(init),
@@ -45,6 +46,24 @@ def test_init_weights_start_a_new_run_from_a_saved_network(tmp_path):
         assert torch.allclose(tr.model.log_std, torch.full((2,), -1.5))
     finally:
         tr.close()
+
+
+def test_init_log_std_replaces_only_the_exploration_noise_of_the_warm_start(tmp_path):
+    torch.manual_seed(6)
+    src = build_model(ModelConfig(name="drlth", log_std_init=-1.5))
+    save_model(src, tmp_path / "init")
+    cfg = _cfg(tmp_path / "init", init_log_std=-3.0)
+    tr = Trainer.create(cfg, tmp_path / "run", env_factory=fake_env_factory)
+    try:
+        assert torch.equal(tr.model.log_std.detach(), torch.full((2,), -3.0))
+        got, want = tr.model.state_dict(), src.state_dict()
+        for k in want:
+            if k != "log_std":
+                torch.testing.assert_close(got[k], want[k], rtol=0, atol=0)
+    finally:
+        tr.close()
+    with pytest.raises(ConfigError, match="init_log_std"):
+        _cfg(tmp_path / "init", init_log_std=float("nan"))
 
 
 def test_init_weights_of_another_architecture_are_refused(tmp_path):
@@ -92,3 +111,39 @@ def test_fit_bc_reduces_the_imitation_error():
     before = mse()
     fit_bc(net, st, epochs=30, lr=1e-2, chunk_len=32, minibatch_size=64, log=lambda _: 0)
     assert mse() < 0.3 * before
+
+
+class _BatchTeacher:
+    """Batched teacher: v = 1, w = sin(bearing), from the env's last observation."""
+
+    def __init__(self, env):
+        self.env = env
+
+    def act(self):
+        return np.stack([np.ones(self.env.num_envs), self.env._obs()["goal"][:, 2]], 1)
+
+
+class _Stop:
+    """Student that never moves."""
+
+    obs_keys = ("goal", "velocity")
+
+    def reset(self, seed=None):
+        pass
+
+    def act(self, obs):
+        return np.zeros(2, np.float32)
+
+
+def test_dagger_executes_the_student_and_labels_with_the_teacher():
+    env = FakeNavVecEnv(num_envs=2, seed=0, max_steps=5)
+    teacher = _BatchTeacher(env)
+    st, summary = collect_demos(
+        env, None, 20, noise_std=(0.0, 0.0), seed=1, teacher=teacher, student_factory=_Stop
+    )
+    # labels are the teacher's action ...
+    np.testing.assert_allclose(st.actions[:, :, 0], 1.0)
+    np.testing.assert_allclose(st.actions[:, :, 1], st.goal[:, :, 2], atol=1e-6)
+    # ... while the robot executed the student's: it never moved, never reached a goal
+    assert env.v.max() == 0.0
+    assert summary["success_rate"] == 0.0 and summary["episodes"] == 2 * 4

@@ -128,3 +128,11 @@ def test_promotion_rule():
     assert c.should_promote()  # max_steps reached
     c.promote()
     assert c.env_id.endswith("Stage2-v0") and c.is_last and not c.should_promote()
+
+
+def test_wall_time_limit_stops_after_the_passing_update_with_a_checkpoint(tmp_path):
+    tr = Trainer.create(_cfg(), tmp_path / "run", **F)
+    tr.train(max_seconds=1e-9)  # the first update already passes the limit
+    tr.close()
+    assert tr.updates == 1 and tr.global_step == 64  # not the 6 updates of total_timesteps
+    assert (tmp_path / "run" / "checkpoints" / "latest").read_text().strip() == "update_00000001"

@@ -1,0 +1,137 @@
+"""A privileged teacher for the behaviour-cloning warm start (*decision*, not in the paper).
+
+The route follower of :mod:`drlth.planners.route` chases the subgoal 10 m ahead and cuts
+the corners of right turns through the kerb (3 of its 4 failures on 20 Town02 Task 1
+tuning episodes are off-road, docs/TRAINING.md). A teacher for imitation may use what the
+student cannot see, as in "learning by cheating" (Chen et al., CoRL 2019): this one reads
+the simulator's state directly,
+
+- the route polyline (points every ~1 m along the lane centres), followed by pure pursuit
+  on the point ``lookahead_m + lookahead_gain * v`` ahead of the robot's projection on it;
+- the other agents (pedestrians, cyclists, vehicles) in the robot frame: it stops for any
+  inside a corridor ahead (half width = robot half width + agent radius + margin) closer
+  than the stopping distance, and slows for those a little farther.
+
+The student (DRL-TH) only sees its usual observation (FPV, BEV, velocity, subgoal); the
+teacher's actions are its labels. The teacher is not a planner of the evaluation protocol:
+it needs the simulator's internals, which a deployed robot does not have.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PrivilegedTeacher", "TeacherConfig"]
+
+V_MAX, W_MAX = 2.0, 1.0
+HALF_W = 0.75  # robot half width [m]
+HALF_L = 1.1  # robot half length [m]
+
+
+@dataclass(frozen=True)
+class TeacherConfig:
+    """Parameters of :class:`PrivilegedTeacher`."""
+
+    lookahead_m: float = 2.5  #: pure-pursuit distance at rest [m]
+    lookahead_gain: float = 0.75  #: extra pursuit distance per m/s [s]
+    v_max: float = 2.0  #: cruise speed [m/s]
+    slow_exponent: float = 3.0  #: v = v_max cos(alpha)^n
+    margin_m: float = 0.4  #: corridor margin beside the robot [m]
+    stop_m: float = 1.5  #: free distance in front of the bumper below which it stops [m]
+    slow_s: float = 2.0  #: time headway kept to agents in the corridor [s]
+    predict_s: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5)  #: prediction times [s]
+    pass_speed: float = 0.4  #: agents slower than this that block the path are passed [m/s]
+    pass_m: float = 8.0  #: ... when closer than this [m]
+    return_steps: int = 60  #: control steps on the shifted path before returning to it
+
+
+class PrivilegedTeacher:
+    """Batched teacher over all envs of a :class:`~drlth.envs.vector.DRLTHVectorEnv`."""
+
+    def __init__(self, env, config: TeacherConfig | None = None):
+        self.world = env.core.world
+        self.config = config or TeacherConfig()
+        self._index = np.zeros(self.world.num_envs, np.int64)
+        self._route_id = [None] * self.world.num_envs
+        self._offset = np.zeros(self.world.num_envs)  # lateral shift of the path [m]
+        self._clear = np.zeros(self.world.num_envs, np.int64)
+
+    def act(self) -> np.ndarray:
+        """[E, 2] float32 (v, w) for the current state of every env."""
+        w = self.world
+        cfg = self.config
+        E = w.num_envs
+        out = np.zeros((E, 2), np.float32)
+        agents = w.agents_robot_frame(k=32, radius=15.0)  # [E, k, 7]
+        for e in range(E):
+            route = w.routes[e]
+            if route is None:
+                continue
+            if self._route_id[e] is not route:  # new episode
+                self._route_id[e] = route
+                self._index[e] = 0
+                self._offset[e] = 0.0
+            x, y, yaw = (float(c) for c in w.robot_pose[e])
+            v_now = float(w.robot_v[e])
+            pts = route.points
+            i0 = int(self._index[e])
+            hi = min(len(pts), i0 + 40)
+            d2 = (pts[i0:hi, 0] - x) ** 2 + (pts[i0:hi, 1] - y) ** 2
+            i = i0 + int(np.argmin(d2))
+            self._index[e] = i
+            step = max(1, int(round(cfg.lookahead_m + cfg.lookahead_gain * max(v_now, 0.0))))
+            j = min(len(pts) - 1, i + step)
+            ry = route.yaw[j]
+            off = self._offset[e]
+            dx = pts[j, 0] - np.sin(ry) * off - x
+            dy = pts[j, 1] + np.cos(ry) * off - y
+            c, s = np.cos(yaw), np.sin(yaw)
+            gx, gy = c * dx + s * dy, -s * dx + c * dy
+            dist = max(np.hypot(gx, gy), 1e-3)
+            alpha = np.arctan2(gy, gx)
+            if abs(alpha) > 1.2:
+                out[e] = (0.1, np.copysign(W_MAX, alpha))
+                continue
+            kappa = 2.0 * np.sin(alpha) / max(dist, 1.0)
+            v = min(cfg.v_max, V_MAX) * np.cos(alpha) ** cfg.slow_exponent
+            # lateral position of the path (robot frame, near the robot) for the corridor
+            lane_y = off * np.cos(ry - yaw)
+            # agents in the corridor ahead (statics are placed clear of the route)
+            a = agents[e]
+            ok = (a[:, 6] > 0) & (a[:, 5] < 3.5) & (a[:, 0] > 0.0)
+            if np.any(ok):
+                r = a[ok, 4]
+                # constant-velocity prediction over the next seconds, robot moving at v
+                tau = np.asarray(cfg.predict_s)[:, None]  # [T, 1]
+                px = a[ok, 0][None] + a[ok, 2][None] * tau - v * tau
+                py = a[ok, 1][None] + a[ok, 3][None] * tau
+                inside = (np.abs(py - lane_y) < HALF_W + r + cfg.margin_m) & (px > -HALF_L)
+                # pass slow agents (standing pedestrians) that block the path
+                spd = np.hypot(a[ok, 2], a[ok, 3])
+                block = inside[0] & (spd < cfg.pass_speed) & (a[ok, 0] < cfg.pass_m)
+                if np.any(block) and abs(off) < 1e-6:
+                    k = int(np.argmin(np.where(block, a[ok, 0], np.inf)))
+                    need = HALF_W + r[k] + cfg.margin_m + 0.3
+                    # pass on the left (overtaking side) unless the agent is left of the path
+                    self._offset[e] = (
+                        (a[ok, 1][k] + need) if a[ok, 1][k] <= 0.3 else (a[ok, 1][k] - need)
+                    )
+                    self._offset[e] = float(np.clip(self._offset[e], -2.5, 3.5))
+                    self._clear[e] = 0
+                if np.any(inside):
+                    gap = float(np.min(np.where(inside, px - r, np.inf))) - HALF_L
+                    if gap < cfg.stop_m:
+                        v = 0.0
+                    else:
+                        v = min(v, (gap - cfg.stop_m) / cfg.slow_s)
+            if abs(self._offset[e]) > 0:
+                self._clear[e] += 1
+                if self._clear[e] > cfg.return_steps:
+                    self._offset[e] = 0.0
+            if abs(kappa) * v > W_MAX:
+                v = W_MAX / abs(kappa)
+            wcmd = v * kappa
+            out[e] = (np.clip(v, 0.0, V_MAX), np.clip(wcmd, -W_MAX, W_MAX))
+        return out

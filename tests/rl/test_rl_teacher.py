@@ -1,0 +1,73 @@
+"""The privileged teacher of the behaviour-cloning warm start (drlth.rl.teacher)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from drlth.envs import make_vec
+from drlth.rl.teacher import PrivilegedTeacher
+from drlth.rl.vecinfo import final_info_value
+from drlth.sim.scenario import Route
+
+
+def test_teacher_follows_the_route_polyline_to_the_goal_on_turning_routes():
+    # Tuning seeds on which pure pursuit of the 10 m subgoals (the route follower) cut a
+    # right turn through the kerb; with the crowd removed only the road remains.
+    seeds = [990010, 990015, 990016]
+    empty = {"pedestrians": 0, "cyclists": 0, "vehicles": 0, "parked_cars": 0, "barriers": 0}
+    env = make_vec("DRLTH/Town02-Task1-v0", num_envs=3, history=1, scenario=empty)
+    env.reset(seed=seeds)
+    teacher = PrivilegedTeacher(env)
+    outcome = [None] * 3
+    for _ in range(3000):
+        _, _, term, trunc, info = env.step(teacher.act())
+        rows = np.flatnonzero(np.asarray(term) | np.asarray(trunc))
+        for e, o in zip(rows, final_info_value(info, "outcome", rows, "?")):
+            outcome[e] = outcome[e] or str(o)
+        if all(outcome):
+            break
+    env.close()
+    assert outcome == ["success"] * 3
+
+
+def _fake_env(agents: np.ndarray):
+    pts = np.stack([np.arange(0.0, 60.0), np.zeros(60)], axis=1)
+    route = Route((0,), pts, np.zeros(60), pts[::10], 59.0)
+    world = SimpleNamespace(
+        num_envs=1,
+        routes=[route],
+        robot_pose=np.array([[0.0, 0.0, 0.0]]),
+        robot_v=np.array([1.0]),
+        agents_robot_frame=lambda k, radius: agents[None],
+    )
+    return SimpleNamespace(core=SimpleNamespace(world=world))
+
+
+def _agent(px, py, vx, vy, cls=1.0):
+    a = np.zeros((32, 7), np.float32)
+    a[0] = (px, py, vx, vy, 0.3, cls, 1.0)
+    return a
+
+
+def test_teacher_drives_on_a_free_road_and_stops_for_a_crossing_pedestrian():
+    free = PrivilegedTeacher(_fake_env(np.zeros((32, 7), np.float32))).act()[0]
+    assert free[0] > 1.9 and abs(free[1]) < 1e-3
+    # 3 m ahead, 1.5 m to the right, walking left at 1.2 m/s: in the corridor within 1.5 s
+    crossing = PrivilegedTeacher(_fake_env(_agent(3.0, -1.5, 0.0, 1.2))).act()[0]
+    assert crossing[0] == 0.0
+    # the same pedestrian walking away to the right never enters the corridor
+    leaving = PrivilegedTeacher(_fake_env(_agent(3.0, -1.5, 0.0, -1.2))).act()[0]
+    assert leaving[0] > 1.9
+    # a static obstacle (class 4) is ignored: statics are placed clear of the route
+    static = PrivilegedTeacher(_fake_env(_agent(3.0, 0.0, 0.0, 0.0, cls=4.0))).act()[0]
+    assert static[0] > 1.9
+
+
+def test_teacher_steers_around_a_standing_pedestrian_on_the_path():
+    t = PrivilegedTeacher(_fake_env(_agent(5.0, 0.0, 0.0, 0.0)))
+    t.act()  # sees the block and shifts its path (acts on it from the next step)
+    assert t._offset[0] > 1.0  # passes on the left (overtaking side)
+    a = t.act()[0]
+    assert a[0] > 0.5 and a[1] > 0.05  # drives on, turning left
