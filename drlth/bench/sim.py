@@ -20,6 +20,13 @@ def add_arguments(p) -> None:
         help="comma-separated pedestrian counts to time as well ('' to skip)",
     )
     p.add_argument("--profile", action="store_true", help="also report time per stage")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=0,
+        help="Numba threads for the batched kernels (0: Numba's default, all cores); "
+        "1 is faster on a machine whose cores are busy with other work",
+    )
 
 
 def _measure(env_id: str, num_envs: int, steps: int, warmup: int, history: int, sensors: bool,
@@ -77,6 +84,15 @@ def _measure(env_id: str, num_envs: int, steps: int, warmup: int, history: int, 
 
 
 def run(args) -> dict:
+    import numba
+
+    from drlth.errors import ConfigError
+
+    if args.threads < 0 or args.threads > numba.config.NUMBA_NUM_THREADS:
+        raise ConfigError(
+            f"--threads must be in 0..{numba.config.NUMBA_NUM_THREADS}, got {args.threads}"
+        )
+    numba.set_num_threads(args.threads or numba.config.NUMBA_NUM_THREADS)
     sensors = not args.no_sensors
     main = _measure(args.env_id, args.num_envs, args.steps, args.warmup, args.history, sensors,
                     profile=args.profile)  # fmt: skip
@@ -87,6 +103,7 @@ def run(args) -> dict:
         "scenario": args.env_id,
         "sensors": ["lidar_ranges", "bev", "fpv"] if sensors else [],
         "history": args.history,
+        "threads": numba.get_num_threads(),
         "setup_and_compile_s": main["setup_and_compile_s"],
     }
     if args.profile:

@@ -153,8 +153,12 @@ class EnvCore:
         for e in envs:
             w.reset_env(int(e), self.rngs[int(e)])
         w._pack_primitives()
-        self._sense()
         envs = np.asarray(envs, np.int64)
+        if len(envs) == self.num_envs:
+            self._sense()
+        elif len(envs):
+            # only the new episodes need a first frame: the others were sensed this step
+            w.sense_subset(envs, self._fpv_now, self._bev_now, self._ranges)
         # DESIGN.md: the history is padded by repeating the first frame
         self.fpv[envs] = self._fpv_now[envs, None]
         self.bev[envs] = self._bev_now[envs, None]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from drlth.sim.geometry import (
     HIT_CYCLIST,
@@ -125,7 +125,7 @@ def robot_collision(
     return NO_COLLISION, dmin
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def integrate_pedestrians(
     ped_pos: np.ndarray,  # [E, Mp, 2] in/out
     ped_vel: np.ndarray,  # [E, Mp, 2] in/out
@@ -147,7 +147,7 @@ def integrate_pedestrians(
     so no pedestrian ever ends inside static geometry.
     """
     E, M = ped_active.shape
-    for e in range(E):
+    for e in prange(E):
         for i in range(M):
             if not ped_active[e, i]:
                 continue
@@ -246,7 +246,7 @@ def preferred_velocities(
             out[e, i, 1] = dy / d * speed
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def robot_substep(
     pose: np.ndarray,  # [E, 3] in/out
     v: np.ndarray,  # [E]
@@ -279,7 +279,7 @@ def robot_substep(
     Environments that already collided during this control step keep their
     first collision class; the robot still moves (the env ends the episode).
     """
-    for e in range(pose.shape[0]):
+    for e in prange(pose.shape[0]):
         x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
         pose[e, 0] = x
         pose[e, 1] = y
@@ -296,3 +296,39 @@ def robot_substep(
             collision[e] = code
         if dmin < min_ped[e]:
             min_ped[e] = dmin
+
+
+@njit(cache=True)
+def disc_free(
+    px: float,
+    py: float,
+    r: float,
+    walkable: np.ndarray,  # [Y, X] uint8
+    ox: float,
+    oy: float,
+    res: float,
+    statics: np.ndarray,  # [Ms, 5] float32 active static boxes
+    placed: np.ndarray,  # [M, 3] float64 x, y, r of the pedestrians placed so far
+    n_placed: int,
+    veh_pos: np.ndarray,  # [Mv, 2] float32
+    veh_active: np.ndarray,  # [Mv] bool
+) -> bool:
+    """True when a new pedestrian disc may spawn at (px, py): on walkable ground, clear of
+    the static boxes (0.1 m), the pedestrians placed so far (0.1 m) and the vehicles (3 m)."""
+    if not disc_allowed(px, py, r, walkable, ox, oy, res):
+        return False
+    for j in range(statics.shape[0]):
+        b = statics[j]
+        if disc_box_distance(px, py, r + 0.1, b[0], b[1], b[2], b[3], b[4]) < 0.0:
+            return False
+    for j in range(n_placed):
+        dx = px - placed[j, 0]
+        dy = py - placed[j, 1]
+        rr = r + placed[j, 2] + 0.1
+        if dx * dx + dy * dy < rr * rr:
+            return False
+    for k in range(veh_pos.shape[0]):
+        if veh_active[k]:
+            if math.hypot(veh_pos[k, 0] - px, veh_pos[k, 1] - py) < 3.0 + r:
+                return False
+    return True

@@ -24,6 +24,7 @@ from drlth.maps.town import Surface
 from drlth.sim.crowd import build_obstacles, get_crowd_model
 from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
 from drlth.sim.kernels import (
+    disc_free,
     integrate_pedestrians,
     preferred_velocities,
     robot_substep,
@@ -39,6 +40,7 @@ from drlth.sim.scenario import (
 from drlth.sim.sensors import SensorConfig, SensorRig
 from drlth.sim.sensors.config import Weather
 from drlth.sim.traffic.lanes import LaneGraph
+from drlth.sim.traffic.params import CyclistParams, VehicleParams
 from drlth.sim.traffic.spawn import spawn_cyclists, spawn_vehicles, write_env
 from drlth.sim.traffic.state import TrafficState, step_traffic
 from drlth.sim.traffic.static import place_static_obstacles
@@ -207,8 +209,11 @@ class World:
         self._ext_vel = np.zeros((E, 1 + Mv + Mc, 2), f32)
         self._ext_radius = np.zeros((E, 1 + Mv + Mc), f32)
         self._ext_active = np.zeros((E, 1 + Mv + Mc), bool)
-        self._robot_box = np.zeros((E, 1, 6), f32)
-        self._robot_vel = np.zeros((E, 1, 2), f32)
+        # what the traffic sees besides itself: the robot box, then the static boxes
+        self._traffic_boxes = np.zeros((E, 1 + Ms, 6), f32)
+        self._traffic_box_vel = np.zeros((E, 1 + Ms, 2), f32)
+        self._vehicle_params = VehicleParams().as_array()
+        self._cyclist_params = CyclistParams().as_array()
 
     # ------------------------------------------------------------------ reset
 
@@ -315,16 +320,18 @@ class World:
         pts = route.points
         normals = np.stack([-np.sin(route.yaw), np.cos(route.yaw)], axis=1)
         n_route = int(round(sc.ped_on_route_fraction * M))
-        placed: list[tuple[float, float, float]] = []
-        statics = self.static_box[e, self.static_active[e]]
+        placed = np.zeros((M, 3), np.float64)  # x, y, r of the pedestrians placed so far
+        statics = np.ascontiguousarray(self.static_box[e, self.static_active[e]])
+        tr = self.traffic
+        veh_pos, veh_active = tr.veh_pos[e], tr.veh_active[e]
         seg_lo = min(10.0, max(0.0, route.length - DENSITY_SEGMENT_LENGTH_M))
+        half_lane = 0.5 * float(np.median(self.town.lane_width))
         for i in range(M):
             r = float(rng.uniform(*cfg.ped_radius))
             for _attempt in range(cfg.max_spawn_attempts):
                 if sc.density is not None:
                     # the sweep's 30 m x 8 m segment, centred on the road centre line
                     k = int(min(len(pts) - 1, seg_lo + rng.uniform(0, DENSITY_SEGMENT_LENGTH_M)))
-                    half_lane = 0.5 * float(np.median(self.town.lane_width))
                     lat = half_lane + rng.uniform(-0.5, 0.5) * DENSITY_SEGMENT_WIDTH_M
                     p = pts[k] + lat * normals[k]
                 elif i < n_route:
@@ -336,7 +343,10 @@ class World:
                     p = pts[k] + rng.uniform(3.0, 20.0) * np.array([np.cos(ang), np.sin(ang)])
                 if np.hypot(p[0] - start[0], p[1] - start[1]) < cfg.spawn_clearance_m:
                     continue
-                if not self._disc_free(e, p, r, statics, placed):
+                if not disc_free(
+                    float(p[0]), float(p[1]), r, self.walkable, self.ox, self.oy, self.res,
+                    statics, placed, i, veh_pos, veh_active,
+                ):  # fmt: skip
                     continue
                 break
             else:
@@ -344,7 +354,7 @@ class World:
                     f"could not place pedestrian {i + 1} of {M} on {sc.town} after "
                     f"{cfg.max_spawn_attempts} attempts: the crowd does not fit the area"
                 )
-            placed.append((p[0], p[1], r))
+            placed[i] = (p[0], p[1], r)
             self.ped_pos[e, i] = p
             self.ped_home[e, i] = p
             self.ped_radius[e, i] = r
@@ -364,24 +374,6 @@ class World:
         self.ped_blocked[e] = True
         self._update_goals(np.arange(e, e + 1))
         self.ped_blocked[e] = False
-
-    def _disc_free(self, e, p, r, statics, placed) -> bool:
-        from drlth.sim.geometry import disc_allowed, disc_box_distance
-
-        if not disc_allowed(p[0], p[1], r, self.walkable, self.ox, self.oy, self.res):
-            return False
-        for b in statics:
-            if disc_box_distance(p[0], p[1], r + 0.1, b[0], b[1], b[2], b[3], b[4]) < 0.0:
-                return False
-        for q in placed:
-            if (p[0] - q[0]) ** 2 + (p[1] - q[1]) ** 2 < (r + q[2] + 0.1) ** 2:
-                return False
-        tr = self.traffic
-        for k in range(tr.veh_pos.shape[1]):
-            if tr.veh_active[e, k]:
-                if np.hypot(*(tr.veh_pos[e, k] - p)) < 3.0 + r:
-                    return False
-        return True
 
     # ------------------------------------------------------------------ step
 
@@ -481,7 +473,9 @@ class World:
         min_ped = np.full(E, np.inf)
         hl, hw = 0.5 * cfg.robot_length, 0.5 * cfg.robot_width
         tr = self.traffic
-        rb, rv = self._robot_box, self._robot_vel
+        rb, rv = self._traffic_boxes[:, :1], self._traffic_box_vel[:, :1]
+        Mp = self.ped_pos.shape[1]
+        Mv = tr.veh_pos.shape[1]
         self.ped_blocked[:] = False
         for _ in range(self.n_sub):
             integrate_pedestrians(
@@ -505,17 +499,17 @@ class World:
             rb[:, 0, 5] = cfg.robot_height
             rv[:, 0, 0] = v_cmd * np.cos(self.robot_pose[:, 2])
             rv[:, 0, 1] = v_cmd * np.sin(self.robot_pose[:, 2])
-            Mv = tr.veh_pos.shape[1]
+            self._traffic_boxes[:, 1:] = self.boxes[:, Mv:]
             step_traffic(
                 self.graph,
                 tr,
                 self.sub_dt,
-                boxes=np.concatenate([rb, self.boxes[:, Mv:]], axis=1),
-                discs=self.discs[:, : self.ped_pos.shape[1]],
-                box_vel=np.concatenate(
-                    [rv, np.zeros((E, self.boxes.shape[1] - Mv, 2), np.float32)], 1
-                ),
+                boxes=self._traffic_boxes,
+                discs=self.discs[:, :Mp],
+                box_vel=self._traffic_box_vel,
                 disc_vel=self.ped_vel,
+                vehicle_params=self._vehicle_params,
+                cyclist_params=self._cyclist_params,
             )
             robot_substep(
                 self.robot_pose, v_cmd, w_cmd, self.sub_dt, hl, hw,
@@ -592,6 +586,25 @@ class World:
             self.steps,
             out=(fpv, bev, ranges),
         )
+
+    def sense_subset(
+        self, envs: np.ndarray, fpv: np.ndarray, bev: np.ndarray, ranges: np.ndarray
+    ) -> None:
+        """Like :meth:`sense` for the environments ``envs`` only (rows of the full buffers).
+
+        An environment's sensor output depends only on its own state, so this
+        writes exactly what :meth:`sense` would write into those rows.
+        """
+        envs = np.asarray(envs, np.int64)
+        out = self.sensors.observe(
+            self.robot_pose[envs],
+            self.discs[envs],
+            self.boxes[envs],
+            self.weather[envs],
+            self.seed[envs],
+            self.steps[envs],
+        )
+        fpv[envs], bev[envs], ranges[envs] = out
 
     def agents_robot_frame(self, k: int = 32, radius: float = 15.0) -> np.ndarray:
         """[E, k, 7] nearest agents within ``radius`` in the robot frame.

@@ -42,7 +42,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from drlth.errors import ConfigError, SensorDataError
 from drlth.sim.crowd.obstacles import RVO_EPSILON, ObstacleSet, empty_obstacles, left_of
@@ -564,7 +564,7 @@ def _obstacle_neighbors(
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _orca_kernel(
     pos, vel, pref, radius, max_speed, active,
     ext_pos, ext_vel, ext_radius, ext_active, ignore_robot,
@@ -575,21 +575,28 @@ def _orca_kernel(
     n_ext = ext_pos.shape[1]
     n_vert = o_pt.shape[1]
     mn = max(max_neighbors, 0)
-    # Scratch, allocated once per call (never inside the agent loop).
-    lines = np.empty((n_vert + 2 * mn + 1, 4), np.float32)
-    proj = np.empty_like(lines)
-    nb = np.empty(mn + 1, np.int64)
-    nb_d = np.empty(mn + 1, np.float32)
-    xb = np.empty(mn + 1, np.int64)
-    xb_d = np.empty(mn + 1, np.float32)
-    onb = np.empty(n_vert + 1, np.int64)
-    onb_d = np.empty(n_vert + 1, np.float32)
-    stack = np.empty((2 * n_vert + 4, 2), np.int64)
+    # Scratch, one row per env, allocated once per call (never inside the agent loop);
+    # environments are independent: prange over them.
+    lines_all = np.empty((n_env, 2, n_vert + 2 * mn + 1, 4), np.float32)
+    nbi_all = np.empty((n_env, 2, mn + 1), np.int64)
+    nbd_all = np.empty((n_env, 2, mn + 1), np.float32)
+    onb_all = np.empty((n_env, n_vert + 1), np.int64)
+    onb_d_all = np.empty((n_env, n_vert + 1), np.float32)
+    stack_all = np.empty((n_env, 2 * n_vert + 4, 2), np.int64)
     nd_sq = neighbor_dist * neighbor_dist
     inv_th = _ONE / time_horizon
     inv_tho = _ONE / time_horizon_obst
     inv_dt = _ONE / dt
-    for e in range(n_env):
+    for e in prange(n_env):
+        lines = lines_all[e, 0]
+        proj = lines_all[e, 1]
+        nb = nbi_all[e, 0]
+        nb_d = nbd_all[e, 0]
+        xb = nbi_all[e, 1]
+        xb_d = nbd_all[e, 1]
+        onb = onb_all[e]
+        onb_d = onb_d_all[e]
+        stack = stack_all[e]
         for i in range(n_agent):
             if not active[e, i]:
                 out[e, i, 0] = _ZERO

@@ -75,6 +75,7 @@ def bev_render(
     s = math.sin(yaw)
     inv = 1.0 / res
     out[:] = 0
+    flat = out.reshape(out.size)  # a view: cell p is flat[p] (no integer division per cell)
     for q in range(inner.shape[0]):
         p = inner[q]
         if bdist[p] < vis[bbeam[p]]:
@@ -83,7 +84,7 @@ def bev_render(
             col = int(math.floor((wx - ox) * inv))
             row = int(math.floor((wy - oy) * inv))
             if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
-                out[p // size, p % size] = 1
+                flat[p] = 1
     half = size / 2 - 0.5
     invc = 1.0 / cell
     for i in range(discs.shape[0]):
@@ -156,8 +157,7 @@ def bev_flip(out, flip, seed, step):
         return
     size = out.shape[1]
     key = stream_key(seed, step, STREAM_BEV_FLIP)
+    flat = out.reshape(out.size)
     for p in range(out.shape[0] * size):
         if draw(key, p) < flip:
-            i = p // size
-            j = p % size
-            out[i, j] = 1 - out[i, j]
+            flat[p] = 1 - flat[p]

@@ -181,6 +181,7 @@ def fpv_render(
         wdy = s * ray_c[k] + c * ray_s[k]
         occ[k] = trace_occluders(gx0, gy0, wdx, wdy, tmax, clear) * res
     out[:] = 0
+    flat = out.reshape(out.size)  # a view: pixel p is flat[p] (no integer division per pixel)
     for q in range(pix.shape[0]):
         p = pix[q]
         if ts[p] < occ[tray[p]]:
@@ -189,7 +190,7 @@ def fpv_render(
             col = int(math.floor((wx - ox) * inv))
             row = int(math.floor((wy - oy) * inv))
             if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
-                out[p // ww, p % ww] = 1
+                flat[p] = 1
     cp = math.cos(pitch)
     sp = math.sin(pitch)
     for i in range(discs.shape[0]):
@@ -333,15 +334,14 @@ def fpv_weather(out, pix, p_miss, flip, seed, step):
     """
     hh, ww = out.shape
     key = stream_key(seed, step, STREAM_CAM_MISS)
+    flat = out.reshape(out.size)
     for q in range(pix.shape[0]):
         p = pix[q]
         pm = p_miss[p]
-        if pm > 0.0 and out[p // ww, p % ww] == 1 and draw(key, p) < pm:
-            out[p // ww, p % ww] = 0
+        if pm > 0.0 and flat[p] == 1 and draw(key, p) < pm:
+            flat[p] = 0
     if flip > 0.0:
         key = stream_key(seed, step, STREAM_CAM_FLIP)
         for p in range(hh * ww):
             if draw(key, p) < flip:
-                i = p // ww
-                j = p % ww
-                out[i, j] = 1 - out[i, j]
+                flat[p] = 1 - flat[p]

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from drlth.sim.traffic.lanes import (
     CLASS_CYCLIST,
@@ -309,7 +309,7 @@ def _advance_lane(lane_length, succ_offsets, succ, seed, cls, agent, lane, s, co
     return lane, max(s, 0.0), count
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def traffic_step(
     lane_offsets,
     lane_xy,
@@ -364,33 +364,39 @@ def traffic_step(
     kv = int(vp[V_LOOKAHEAD] / vp[V_SAMPLE_STEP]) + 2
     kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
     kmax = max(kv, kc)
-    px = np.empty(kmax)
-    py = np.empty(kmax)
-    pd = np.empty(kmax)
+    # Scratch, one row per env (environments are independent: prange over them).
     n_obs = mv + mc + boxes.shape[1] + discs.shape[1]
-    c_along = np.empty(n_obs)
-    c_lat = np.empty(n_obs)
-    c_et = np.empty(n_obs)
-    c_en = np.empty(n_obs)
-    c_v = np.empty(n_obs)
-    c_src = np.empty(n_obs, np.int64)
-    # vehicle-vehicle blocking of this env: along / gap / leader speed, NaN = not blocking
-    blk_along = np.empty((mv, mv))
-    blk_gap = np.empty((mv, mv))
-    blk_v = np.empty((mv, mv))
-    acc_v = np.zeros(mv)
-    steer_v = np.zeros(mv)
-    gmin_v = np.zeros(mv)
-    acc_c = np.zeros(mc)
-    dnew_c = np.zeros(mc)
-    gmin_c = np.zeros(mc)
+    path_all = np.empty((n_env, 3, kmax))
+    cand_all = np.empty((n_env, 5, n_obs))
+    src_all = np.empty((n_env, n_obs), np.int64)
+    # vehicle-vehicle blocking of an env: along / gap / leader speed, NaN = not blocking
+    blk_all = np.empty((n_env, 3, mv, mv))
+    dec_all = np.zeros((n_env, 6, max(mv, mc)))
 
     a_v = vp[V_ACCEL]
     b_v = vp[V_DECEL]
     a_c = cp[C_ACCEL]
     b_c = cp[C_DECEL]
 
-    for e in range(n_env):
+    for e in prange(n_env):
+        px = path_all[e, 0]
+        py = path_all[e, 1]
+        pd = path_all[e, 2]
+        c_along = cand_all[e, 0]
+        c_lat = cand_all[e, 1]
+        c_et = cand_all[e, 2]
+        c_en = cand_all[e, 3]
+        c_v = cand_all[e, 4]
+        c_src = src_all[e]
+        blk_along = blk_all[e, 0]
+        blk_gap = blk_all[e, 1]
+        blk_v = blk_all[e, 2]
+        acc_v = dec_all[e, 0]
+        steer_v = dec_all[e, 1]
+        gmin_v = dec_all[e, 2]
+        acc_c = dec_all[e, 3]
+        dnew_c = dec_all[e, 4]
+        gmin_c = dec_all[e, 5]
         seed = env_seed[e]
         # ---- decisions, vehicles ----
         for i in range(mv):

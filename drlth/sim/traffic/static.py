@@ -113,6 +113,23 @@ def _surface_at(surface: np.ndarray, origin: np.ndarray, res: float, x: float, y
     return VOID
 
 
+_TABLES: dict[int, tuple[Any, np.ndarray, LaneGraph, np.ndarray]] = {}
+
+
+def _town_tables(town: Any, surface: np.ndarray) -> tuple[LaneGraph, np.ndarray]:
+    """The lane graph and the allowed-cell raster of ``town``, computed once per town object."""
+    hit = _TABLES.get(id(town))
+    if hit is not None and hit[0] is town and hit[1] is surface:
+        return hit[2], hit[3]
+    graph = LaneGraph.from_town(town)
+    # a static obstacle may lie on road, shoulder, parking or kerb; never in a junction or void
+    allowed = np.isin(surface, (DRIVING, SHOULDER, SIDEWALK, PARKING))
+    if len(_TABLES) >= 8:
+        _TABLES.clear()
+    _TABLES[id(town)] = (town, surface, graph, allowed)
+    return graph, allowed
+
+
 def place_static_obstacles(
     town: Any,
     rng: np.random.Generator,
@@ -141,9 +158,7 @@ def place_static_obstacles(
         res = float(town.resolution)
     except AttributeError as exc:
         raise MapError(f"static obstacles need a town raster: {exc}") from None
-    graph = LaneGraph.from_town(town)
-    # a static obstacle may lie on road, shoulder, parking or kerb; never in a junction or void
-    allowed = np.isin(surface, (DRIVING, SHOULDER, SIDEWALK, PARKING))
+    graph, allowed = _town_tables(town, surface)
     kc = np.asarray(list(keep_clear), dtype=np.float64).reshape(-1, 3)
 
     kinds = [("parked car", p.parked_length, p.parked_width, p.parked_height)] * n_parked
