@@ -26,6 +26,10 @@ from drlth.sim.world import WEATHERS, World, WorldConfig
 EXTRA_OBS = ("ranges", "agents")
 AGENTS_K = 32
 OUTCOMES = ("", "success", "collision", "timeout")
+# name tables for the per-step info arrays (object arrays of str, indexed by code)
+_OUTCOME_NAMES = np.array(OUTCOMES, dtype=object)
+_COLLISION_NAMES = np.array(COLLISION_CLASSES, dtype=object)
+_WEATHER_NAMES = np.array(WEATHERS, dtype=object)
 
 
 @dataclass(frozen=True)
@@ -211,22 +215,22 @@ class EnvCore:
         terminated = collided | success
         truncated = (~terminated) & (w.time >= w.time_limit - 1e-9)
         self.episode_return += reward
-        outcome = np.where(
-            success, "success", np.where(collided, "collision", np.where(truncated, "timeout", ""))
-        )
+        outcome = _OUTCOME_NAMES[
+            np.where(success, 1, np.where(collided, 2, np.where(truncated, 3, 0)))
+        ]  # OUTCOMES[code]
         info: dict[str, Any] = {
             "pose": w.robot_pose.copy(),
             "v": w.robot_v.copy(),
             "w": w.robot_w.copy(),
             "t": w.time.copy(),
-            "collision": np.array([COLLISION_CLASSES[c] for c in out.collision], dtype=object),
+            "collision": _COLLISION_NAMES[out.collision],
             "is_success": success,
-            "outcome": outcome.astype(object),
+            "outcome": outcome,
             "min_ped_dist": out.min_ped_dist,
             "goal_world": w.goal_world(),
             "action_clipped": was_clipped,
             "episode_return": self.episode_return.copy(),
-            "weather": np.array([WEATHERS[k] for k in w.weather], dtype=object),
+            "weather": _WEATHER_NAMES[w.weather],
         }
         for k in TERMS:
             info[f"r_{k}"] = terms[k]

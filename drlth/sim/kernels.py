@@ -159,6 +159,11 @@ def integrate_pedestrians(
                 for j in range(static_box.shape[1]):
                     if static_active[e, j]:
                         b = static_box[e, j]
+                        # culling: a box farther than r + hl + hw (+ 1 m) along an axis
+                        # cannot overlap the disc (same outcome, no trigonometry)
+                        reach = r + b[3] + b[4] + 1.0
+                        if abs(nx - b[0]) > reach or abs(ny - b[1]) > reach:
+                            continue
                         if disc_box_distance(nx, ny, r, b[0], b[1], b[2], b[3], b[4]) < 0.0:
                             ok = False
                             break

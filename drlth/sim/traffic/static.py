@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from drlth.errors import ConfigError, MapError, SpawnError
 from drlth.sim.traffic.lanes import LaneGraph
@@ -93,16 +94,44 @@ def _box_cells_ok(box: np.ndarray, allowed: np.ndarray, origin: np.ndarray, res:
     cx, cy, yaw, hl, hw = (float(v) for v in box)
     nu = max(int(math.ceil(2 * hl / (0.5 * res))), 1) + 1
     nv = max(int(math.ceil(2 * hw / (0.5 * res))), 1) + 1
-    u, v = np.meshgrid(np.linspace(-hl, hl, nu), np.linspace(-hw, hw, nv), indexing="ij")
-    c, s = math.cos(yaw), math.sin(yaw)
-    x = cx + c * u - s * v
-    y = cy + s * u + c * v
-    col = np.floor((x - origin[0]) / res).astype(np.int64)
-    row = np.floor((y - origin[1]) / res).astype(np.int64)
+    return bool(
+        _box_cells_kernel(
+            cx, cy, yaw, hl, hw, nu, nv, allowed, float(origin[0]), float(origin[1]), res
+        )
+    )
+
+
+@njit(cache=True)
+def _linspace_at(start, stop, num, k):
+    # element k of numpy.linspace(start, stop, num) (num >= 2), bit for bit
+    if k == num - 1:
+        return stop
+    delta = stop - start
+    step = delta / (num - 1)
+    if step == 0.0:
+        return (k / (num - 1)) * delta + start
+    return k * step + start
+
+
+@njit(cache=True)
+def _box_cells_kernel(cx, cy, yaw, hl, hw, nu, nv, allowed, ox, oy, res):
+    # the samples of an nu x nv grid over the box; False at the first one off the allowed cells
+    c = math.cos(yaw)
+    s = math.sin(yaw)
     ny, nx = allowed.shape
-    if col.min() < 0 or row.min() < 0 or col.max() >= nx or row.max() >= ny:
-        return False
-    return bool(allowed[row, col].all())
+    for i in range(nu):
+        u = _linspace_at(-hl, hl, nu, i)
+        for j in range(nv):
+            v = _linspace_at(-hw, hw, nv, j)
+            x = cx + c * u - s * v
+            y = cy + s * u + c * v
+            col = math.floor((x - ox) / res)
+            row = math.floor((y - oy) / res)
+            if col < 0 or row < 0 or col >= nx or row >= ny:
+                return False
+            if not allowed[int(row), int(col)]:
+                return False
+    return True
 
 
 def _surface_at(surface: np.ndarray, origin: np.ndarray, res: float, x: float, y: float) -> int:
