@@ -147,6 +147,11 @@ def point_allowed(
     return allowed[row, col] != 0
 
 
+# unit vectors of the 8 rim samples of disc_allowed (k * 45 deg), computed once
+_RIM_C = np.array([math.cos(k * (math.pi / 4.0)) for k in range(8)])
+_RIM_S = np.array([math.sin(k * (math.pi / 4.0)) for k in range(8)])
+
+
 @njit(cache=True)
 def disc_allowed(
     x: float, y: float, r: float, allowed: np.ndarray, ox: float, oy: float, res: float
@@ -155,7 +160,6 @@ def disc_allowed(
     if not point_allowed(x, y, allowed, ox, oy, res):
         return False
     for k in range(8):
-        a = k * (math.pi / 4.0)
-        if not point_allowed(x + r * math.cos(a), y + r * math.sin(a), allowed, ox, oy, res):
+        if not point_allowed(x + r * _RIM_C[k], y + r * _RIM_S[k], allowed, ox, oy, res):
             return False
     return True
