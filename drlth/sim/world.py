@@ -325,7 +325,8 @@ class World:
         tr = self.traffic
         veh_pos, veh_active = tr.veh_pos[e], tr.veh_active[e]
         seg_lo = min(10.0, max(0.0, route.length - DENSITY_SEGMENT_LENGTH_M))
-        half_lane = 0.5 * float(np.median(self.town.lane_width))
+        if sc.density is not None:
+            half_lane = 0.5 * float(np.median(self.town.lane_width))
         for i in range(M):
             r = float(rng.uniform(*cfg.ped_radius))
             for _attempt in range(cfg.max_spawn_attempts):
