@@ -86,6 +86,7 @@ def _measure(env_id: str, num_envs: int, steps: int, warmup: int, history: int, 
 def run(args) -> dict:
     import numba
 
+    import drlth.sim  # noqa: F401  (sets the OpenMP wait policy before the threads start)
     from drlth.errors import ConfigError
 
     if args.threads < 0 or args.threads > numba.config.NUMBA_NUM_THREADS:
