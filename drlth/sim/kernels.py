@@ -251,7 +251,7 @@ def preferred_velocities(
             out[e, i, 1] = dy / d * speed
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def robot_substep(
     pose: np.ndarray,  # [E, 3] in/out
     v: np.ndarray,  # [E]
@@ -284,7 +284,7 @@ def robot_substep(
     Environments that already collided during this control step keep their
     first collision class; the robot still moves (the env ends the episode).
     """
-    for e in prange(pose.shape[0]):
+    for e in range(pose.shape[0]):
         x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
         pose[e, 0] = x
         pose[e, 1] = y
