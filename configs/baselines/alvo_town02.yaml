@@ -1,6 +1,6 @@
 # ALVO baseline on Town02: the same PPO hyperparameters, curriculum and budget as
 # configs/drlth_town02.yaml; only the model (and, for MMRL, the single-frame history) differs.
-# Run: python -m drlth.models.baselines train configs/baselines/alvo_town02.yaml --out runs/alvo
+# Run: drlth train configs/baselines/alvo_town02.yaml --out runs/alvo
 # (plain "drlth train" once drlth.models imports drlth.models.baselines).
 seed: 0
 total_timesteps: 2000000

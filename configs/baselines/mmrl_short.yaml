@@ -1,7 +1,7 @@
 # Short MMRL run of the baseline comparison in docs/BASELINES.md: the same budget
 # for every baseline (40960 env steps, 20 PPO updates of 8 x 256 steps), stage 1 of the
 # curriculum only (the budget is far below curriculum.min_steps of the full config).
-# Run: python -m drlth.models.baselines train configs/baselines/mmrl_short.yaml --out runs/mmrl_short
+# Run: drlth train configs/baselines/mmrl_short.yaml --out runs/baselines/mmrl_short
 seed: 0
 total_timesteps: 40960
 num_envs: 8

@@ -1,6 +1,6 @@
 # MMRL baseline on Town02: the same PPO hyperparameters, curriculum and budget as
 # configs/drlth_town02.yaml; only the model (and, for MMRL, the single-frame history) differs.
-# Run: python -m drlth.models.baselines train configs/baselines/mmrl_town02.yaml --out runs/mmrl
+# Run: drlth train configs/baselines/mmrl_town02.yaml --out runs/mmrl
 # (plain "drlth train" once drlth.models imports drlth.models.baselines).
 seed: 0
 total_timesteps: 2000000

@@ -1,7 +1,8 @@
-# Short RGL run of the baseline comparison in docs/BASELINES.md. The budget of the PPO short
-# runs is 40960 env steps; this run got 8192 control steps of value learning (CPU time ran out, see docs/BASELINES.md), after an imitation
-# warm start on DWA demonstrations (2000 control steps) on Town02 stage 1 (= Task 1 layout).
-# Run: python -m drlth.rl.rgl train configs/baselines/rgl_short.yaml --out runs/rgl_short
+# Short RGL run of the baseline comparison in docs/BASELINES.md, with the same budget of env
+# steps as the PPO short runs (40960, summed over the 8 envs): 2000 control steps of DWA
+# demonstrations for the imitation warm start + 38960 control steps of value learning, on
+# Town02 stage 1 (= the Task 1 layout), like the stage-1-only PPO short runs.
+# Run: python -m drlth.rl.rgl train configs/baselines/rgl_short.yaml --out runs/baselines/rgl_short
 seed: 0
 env_id: DRLTH/Town02-Stage1-v0
 num_envs: 8
@@ -20,7 +21,7 @@ imitation:
   learning_rate: 1.0e-3     # RGL
   batch_size: 100           # RGL
 rl:
-  env_steps: 8192
+  env_steps: 38960           # 40960 - 2000 demonstration steps
   learning_rate: 1.0e-3
   batch_size: 100           # RGL
   replay_size: 50000

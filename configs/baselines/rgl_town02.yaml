@@ -1,7 +1,8 @@
-# RGL on Town02 with the same env-step budget as configs/drlth_town02.yaml (2M steps).
-# the PPO runs; stage 1 of the curriculum only (RGL has no curriculum stage switch here).
-# imitation warm start on 200k control steps of DWA demonstrations.
-# Run: python -m drlth.rl.rgl train configs/baselines/rgl.yaml --out runs/rgl
+# RGL on Town02 with the env-step budget of configs/drlth_town02.yaml and the PPO baselines
+# (2M control steps of value learning, summed over the 8 envs), after an imitation warm start
+# on 4000 control steps of DWA demonstrations; stage 1 of the curriculum only (the RGL trainer
+# has no curriculum stage switch).
+# Run: python -m drlth.rl.rgl train configs/baselines/rgl_town02.yaml --out runs/rgl
 seed: 0
 env_id: DRLTH/Town02-Stage1-v0
 num_envs: 8

@@ -1,14 +1,12 @@
-"""``python -m drlth.models.baselines ARGS``: the ``drlth`` command with the baselines registered.
+"""``python -m drlth.models.baselines ARGS``: a thin alias of the ``drlth`` command.
 
-Until ``drlth.models`` imports :mod:`drlth.models.baselines` itself, ``drlth train`` cannot
-build ``mmrl`` / ``alvo`` models; this entry point imports the package first and then runs the
-ordinary command line, e.g.
-``python -m drlth.models.baselines train configs/baselines/mmrl_town02.yaml``.
+Kept so that older commands keep working; ``drlth.models`` registers the baselines itself, so
+``drlth train configs/baselines/mmrl_short.yaml`` and ``drlth eval --checkpoint RUN`` are the
+documented commands (docs/BASELINES.md).
 """
 
 import sys
 
-import drlth.models.baselines  # noqa: F401  (registers mmrl, alvo, rgl)
 from drlth.cli.main import main
 
 sys.exit(main())

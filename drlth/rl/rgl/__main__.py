@@ -1,8 +1,7 @@
 """``python -m drlth.rl.rgl train CONFIG --out RUN`` / ``eval --checkpoint RUN --task 1 2``.
 
-``eval`` runs the project's evaluation protocol (:mod:`drlth.eval.runner`: same seeds, same
-episode loop, same metrics) on an RGL checkpoint, single process, and prints the same line as
-``drlth eval`` (or JSON records with ``--json``).
+``eval`` is a thin alias of ``drlth eval --checkpoint RUN --workers 1 --method rgl``
+(``drlth.rl.checkpoint.load_policy`` loads RGL checkpoints), kept for older commands.
 """
 
 from __future__ import annotations
@@ -31,40 +30,16 @@ def _train(args) -> int:
 
 
 def _eval(args) -> int:
-    from drlth.eval.metrics import summarize
-    from drlth.eval.records import json_record
-    from drlth.eval.runner import EnvSpec, eval_seeds, make_env, run_episode, task_env_id
-    from drlth.rl.rgl.policy import load_rgl_policy
+    """``drlth eval --checkpoint CKPT --workers 1 --method rgl ...`` (the same protocol)."""
+    from drlth.cli.main import main as drlth_main
 
-    policy = load_rgl_policy(args.checkpoint)
-    for town in args.town:
-        for k in args.task:
-            spec = EnvSpec(task_env_id(town, k), town=town, task=k)
-            env = make_env(spec, policy.obs_keys)
-            rows = []
-            for s in eval_seeds(args.episodes, args.seed_offset):
-                m, _traj, ret = run_episode(env, policy, s)
-                rows.append({"seed": s, **m.__dict__, "return": ret})
-            env.close()
-            summ = {
-                "method": args.method,
-                "town": town,
-                "task": k,
-                "density": None,
-                "weather": "",
-                **summarize(rows, seed=args.seed_offset),
-            }
-            if args.json:
-                print(json.dumps(json_record(summ)), flush=True)
-            else:
-                print(
-                    f"{args.method:>8} {town:>7} task {k}: SR {summ['success']}/{summ['episodes']}"
-                    f" [{summ['sr_lo']:.2f}, {summ['sr_hi']:.2f}]  AT {summ['at_s']:.2f} s  ALV"
-                    f" {summ['alv']:.2f}  AAV {summ['aav']:.2f}  PS {summ['ps']:.3f}"
-                    f"  (collision {summ['collision']}, timeout {summ['timeout']})",
-                    flush=True,
-                )
-    return 0
+    argv = ["eval", "--checkpoint", args.checkpoint, "--town", *args.town, "--task"]
+    argv += [str(k) for k in args.task]
+    argv += ["--episodes", str(args.episodes), "--seed-offset", str(args.seed_offset)]
+    argv += ["--method", args.method, "--workers", "1", "--no-progress"]
+    if args.json:
+        argv.append("--json")
+    return drlth_main(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
