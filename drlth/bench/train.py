@@ -126,9 +126,13 @@ def run(args) -> dict[str, Any]:
     """Handler: returns ``env_steps_per_s`` (and the SB3 figures with ``--vs-sb3``)."""
     import torch
 
+    from drlth.rl.trainer import set_sim_threads
+
     cfg = _train_cfg(args)
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
+    if cfg.sim_threads:
+        set_sim_threads(cfg.sim_threads)  # both loops step the simulator on this thread
     result: dict[str, Any] = {
         "env_id": args.env,
         "model": args.model,
@@ -138,6 +142,7 @@ def run(args) -> dict[str, Any]:
         "minibatch_size": cfg.ppo.minibatch_size,
         "torch_threads": torch.get_num_threads(),
         "collect_threads": cfg.collect_threads,
+        "sim_threads": cfg.sim_threads,
         "chunk_len": cfg.ppo.chunk_len,
     }
     result["env_steps_per_s"] = round(measure_ours(cfg, args.updates), 1)

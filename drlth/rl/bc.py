@@ -198,10 +198,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--dagger",
         metavar="POLICY",
-        help="DAgger round: also run this policy (a model or checkpoint directory) with the "
-        "teacher's labels, and fit it (its weights as the start) on both data sets",
+        nargs="+",
+        help="DAgger rounds: run each policy (a model or checkpoint directory, the previous "
+        "rounds' results in order) with the teacher's labels, then fit the last one (its "
+        "weights as the start) on the teacher's and all students' data",
     )
-    ap.add_argument("--dagger-steps", type=int, default=4096, help="student steps per env")
+    ap.add_argument(
+        "--dagger-steps", type=int, nargs="+", default=[4096], help="student steps per env"
+    )
     ap.add_argument("--dagger-noise", type=float, nargs=2, default=(0.05, 0.05))
     a = ap.parse_args(argv)
     if a.dagger and a.teacher != "privileged":
@@ -212,6 +216,9 @@ def main(argv: list[str] | None = None) -> int:
     from drlth.planners.route import RouteFollower
 
     torch.set_num_threads(a.threads)
+    from drlth.rl.trainer import set_sim_threads
+
+    set_sim_threads(1)  # see TrainConfig.sim_threads
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     env = make_vec(a.env, num_envs=a.num_envs, seed=a.seed, history=1)
@@ -230,21 +237,23 @@ def main(argv: list[str] | None = None) -> int:
         from drlth.models.checkpoint import load_model
         from drlth.rl.policy import TrainedPolicy
 
-        student = load_model(a.dagger)
-        env.reset(seed=a.seed + 10_000)
-        teacher = PrivilegedTeacher(env)
-        st2, summary2 = collect_demos(
-            env,
-            RouteFollower,
-            a.dagger_steps,
-            noise_std=tuple(a.dagger_noise),
-            seed=a.seed + 10_000,
-            teacher=teacher,
-            student_factory=lambda: TrainedPolicy(student, threads=a.threads),
-        )
-        print(json.dumps({"student": summary2}), flush=True)
-        data, record["student"] = [st, st2], summary2
-        model = student.train()
+        steps = list(a.dagger_steps) + [a.dagger_steps[-1]] * (len(a.dagger) - len(a.dagger_steps))
+        data, record["student"] = [st], []
+        for r, (path, n) in enumerate(zip(a.dagger, steps), start=1):
+            student = load_model(path)
+            st_r, summary_r = collect_demos(
+                env,
+                RouteFollower,
+                n,
+                noise_std=tuple(a.dagger_noise),
+                seed=a.seed + 10_000 * r,
+                teacher=PrivilegedTeacher(env),
+                student_factory=lambda m=student: TrainedPolicy(m, threads=a.threads),
+            )
+            print(json.dumps({"student": path, **summary_r}), flush=True)
+            data.append(st_r)
+            record["student"].append({"policy": path, **summary_r})
+        model = student.train()  # the last round's policy is fitted on all the data
         with torch.no_grad():
             model.log_std.fill_(a.log_std)
     else:

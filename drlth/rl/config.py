@@ -148,6 +148,12 @@ class TrainConfig:
     """torch threads while collecting rollouts (0: same as for the update). Acting encodes
     only ``num_envs`` frames per step, which runs fastest on one thread (*decision*,
     measured in docs/TRAINING.md)."""
+    sim_threads: int = 1
+    """Numba threads of the simulator's parallel kernels in the training process (0: Numba's
+    default, one per core). *Decision*: 1. With a handful of envs per step the kernels' thread
+    launches cost more than they save, and beside torch they oversubscribe the cores:
+    ``drlth bench train`` measured 387 env steps/s with 1 and 35 with 2 on the 2-core machine
+    (docs/TRAINING.md)."""
     log: LogConfig = field(default_factory=LogConfig)
     """Logging options."""
 
@@ -156,6 +162,8 @@ class TrainConfig:
             raise ConfigError("num_envs, total_timesteps and history must be >= 1")
         if self.checkpoint_every < 1 or self.keep_checkpoints < 1:
             raise ConfigError("checkpoint_every and keep_checkpoints must be >= 1")
+        if self.sim_threads < 0:
+            raise ConfigError(f"sim_threads must be >= 0, got {self.sim_threads}")
         if self.init_log_std is not None and not -6.0 <= self.init_log_std <= 1.0:
             raise ConfigError(f"init_log_std must be in [-6, 1], got {self.init_log_std}")
         batch = self.num_envs * self.ppo.n_steps

@@ -69,6 +69,16 @@ def _stage_seed(seed: int, stage: int, restart: int = 0) -> int:
     return int(seed + 1_000_003 * stage + 7919 * restart)
 
 
+def set_sim_threads(n: int) -> int:
+    """Set the Numba threads of the simulator kernels called from this thread (capped at
+    Numba's maximum); returns the previous count."""
+    import numba
+
+    prev = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
+    return prev
+
+
 class Trainer:
     """Owns one run. Use :meth:`create` for a new run, :meth:`resume` to continue one.
 
@@ -90,6 +100,8 @@ class Trainer:
         self.env_factory = env_factory or default_env_factory
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)
+        if cfg.sim_threads:
+            set_sim_threads(cfg.sim_threads)
         with torch.random.fork_rng():
             torch.manual_seed(cfg.seed)
             self.model = (model_factory or default_model_factory)(dict(cfg.model))
