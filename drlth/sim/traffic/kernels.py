@@ -35,6 +35,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from drlth.sim.geometry import disc_box_distance
 from drlth.sim.traffic.lanes import (
     CLASS_CYCLIST,
     CLASS_VEHICLE,
@@ -743,8 +744,30 @@ def traffic_step(
             yaw = lyaw
             if v1 * dt > 1e-4:
                 yaw = lyaw + math.atan2(d1 - d0, v1 * dt)
-            cyc_pos[e, i, 0] = x - d1 * math.sin(lyaw)
-            cyc_pos[e, i, 1] = y + d1 * math.cos(lyaw)
+            nx = x - d1 * math.sin(lyaw)
+            ny = y + d1 * math.cos(lyaw)
+            # never ride into a box (parked car, barrier, the robot): a move that ends
+            # inside one, deeper than before, is refused and the cyclist stops
+            rc = float(cyc_radius[e, i])
+            refused = False
+            for jb in range(boxes.shape[1]):
+                if boxes[e, jb, 3] <= 0.0:
+                    continue
+                b0, b1, b2 = boxes[e, jb, 0], boxes[e, jb, 1], boxes[e, jb, 2]
+                b3, b4 = boxes[e, jb, 3], boxes[e, jb, 4]
+                dn = disc_box_distance(nx, ny, rc, b0, b1, b2, b3, b4)
+                if dn < 0.0:
+                    do = disc_box_distance(
+                        cyc_pos[e, i, 0], cyc_pos[e, i, 1], rc, b0, b1, b2, b3, b4
+                    )
+                    if dn < do:
+                        refused = True
+                        break
+            if refused:
+                cyc_speed[e, i] = 0.0
+                continue
+            cyc_pos[e, i, 0] = nx
+            cyc_pos[e, i, 1] = ny
             cyc_yaw[e, i] = yaw
             cyc_speed[e, i] = v1
             cyc_lane[e, i] = lane
