@@ -86,14 +86,14 @@ def _measure(env_id: str, num_envs: int, steps: int, warmup: int, history: int, 
 def run(args) -> dict:
     import numba
 
-    import drlth.sim  # noqa: F401  (sets the OpenMP wait policy before the threads start)
     from drlth.errors import ConfigError
+    from drlth.sim import set_numba_threads  # (sets the OpenMP wait policy first)
 
     if args.threads < 0 or args.threads > numba.config.NUMBA_NUM_THREADS:
         raise ConfigError(
             f"--threads must be in 0..{numba.config.NUMBA_NUM_THREADS}, got {args.threads}"
         )
-    numba.set_num_threads(args.threads or numba.config.NUMBA_NUM_THREADS)
+    set_numba_threads(args.threads)
     sensors = not args.no_sensors
     main = _measure(args.env_id, args.num_envs, args.steps, args.warmup, args.history, sensors,
                     profile=args.profile)  # fmt: skip

@@ -81,9 +81,8 @@ def measure_ours(cfg, updates: int, env_factory=None, model_factory=None) -> flo
 def measure_sb3(cfg, updates: int, env_factory=None, model_factory=None) -> float:
     """Env steps/s of SB3's PPO on 6-frame stacks with the same network (after a warm-up)."""
     import torch
-    from stable_baselines3 import PPO
 
-    from drlth.rl.sb3 import DrlthSB3Policy, SB3VecAdapter, sb3_policy_kwargs
+    from drlth.rl.sb3 import SB3VecAdapter, make_sb3_ppo
     from drlth.rl.trainer import default_env_factory, default_model_factory
 
     env_factory = env_factory or default_env_factory
@@ -94,26 +93,8 @@ def measure_sb3(cfg, updates: int, env_factory=None, model_factory=None) -> floa
     with torch.random.fork_rng():
         torch.manual_seed(cfg.seed)
         net = model_factory(dict(cfg.model))
-    p = cfg.ppo
-    algo = PPO(
-        DrlthSB3Policy,
-        SB3VecAdapter(venv, seed=cfg.seed),
-        learning_rate=p.learning_rate,
-        n_steps=p.n_steps,
-        batch_size=p.minibatch_size,
-        n_epochs=p.n_epochs,
-        gamma=p.gamma,
-        gae_lambda=p.gae_lambda,
-        clip_range=p.clip_range,
-        ent_coef=p.ent_coef,
-        vf_coef=p.vf_coef,
-        max_grad_norm=p.max_grad_norm,
-        policy_kwargs=sb3_policy_kwargs(net),
-        device="cpu",
-        seed=cfg.seed,
-        verbose=0,
-    )
-    batch = cfg.num_envs * p.n_steps
+    algo = make_sb3_ppo(SB3VecAdapter(venv, seed=cfg.seed), net, cfg.ppo, cfg.seed)
+    batch = cfg.num_envs * cfg.ppo.n_steps
     algo.learn(batch)  # warm-up
     t0 = time.perf_counter()
     algo.learn(updates * batch, reset_num_timesteps=False)
@@ -126,13 +107,13 @@ def run(args) -> dict[str, Any]:
     """Handler: returns ``env_steps_per_s`` (and the SB3 figures with ``--vs-sb3``)."""
     import torch
 
-    from drlth.rl.trainer import set_sim_threads
+    from drlth.sim import set_numba_threads
 
     cfg = _train_cfg(args)
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
     if cfg.sim_threads:
-        set_sim_threads(cfg.sim_threads)  # both loops step the simulator on this thread
+        set_numba_threads(cfg.sim_threads)  # both loops step the simulator on this thread
     result: dict[str, Any] = {
         "env_id": args.env,
         "model": args.model,

@@ -229,13 +229,9 @@ def _numba_threads(n: int | None) -> int | None:
     """Set Numba's thread count of this thread to ``n``; returns the previous one (None: no-op)."""
     if n is None:
         return None
-    try:
-        import numba
-    except ImportError:  # pragma: no cover (numba is a dependency)
-        return None
-    prev = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
-    return prev
+    from drlth.sim import set_numba_threads
+
+    return set_numba_threads(n)
 
 
 def _run_chunk(policy_spec: PolicySpec, env_spec: EnvSpec, seeds: list[int], record_alphas: bool):

@@ -27,6 +27,19 @@ class ActorCriticHead(nn.Module):
     -> mean [B, 2], value [B].
     """
 
+    @classmethod
+    def from_config(cls, cfg, context_dim: int) -> ActorCriticHead:
+        """The head sized by a :class:`~drlth.models.config.ModelConfig`."""
+        return cls(
+            context_dim=context_dim,
+            hidden=cfg.fusion_hidden,
+            goal_embed=cfg.goal_embed,
+            velocity_embed=cfg.velocity_embed,
+            latent_dim=cfg.latent_dim,
+            v_max=cfg.v_max,
+            w_max=cfg.w_max,
+        )
+
     def __init__(
         self,
         context_dim: int,

@@ -54,15 +54,7 @@ class DRLTH(nn.Module):
         self.temporal_fpv = self.make_temporal(cfg)
         self.temporal_bev = self.make_temporal(cfg)
         self.fusion = self.make_fusion(cfg)
-        self.head = ActorCriticHead(
-            context_dim=3 * f,
-            hidden=cfg.fusion_hidden,
-            goal_embed=cfg.goal_embed,
-            velocity_embed=cfg.velocity_embed,
-            latent_dim=cfg.latent_dim,
-            v_max=cfg.v_max,
-            w_max=cfg.w_max,
-        )
+        self.head = ActorCriticHead.from_config(cfg, context_dim=3 * f)
         self.log_std = nn.Parameter(torch.full((2,), cfg.log_std_init))
 
     # -- factory hooks (the ablations override these) ---------------------------------------

@@ -216,9 +216,9 @@ def main(argv: list[str] | None = None) -> int:
     from drlth.planners.route import RouteFollower
 
     torch.set_num_threads(a.threads)
-    from drlth.rl.trainer import set_sim_threads
+    from drlth.sim import set_numba_threads
 
-    set_sim_threads(1)  # see TrainConfig.sim_threads
+    set_numba_threads(1)  # see TrainConfig.sim_threads
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     env = make_vec(a.env, num_envs=a.num_envs, seed=a.seed, history=1)

@@ -100,3 +100,29 @@ class SB3VecAdapter(VecEnv):
 
     def env_is_wrapped(self, wrapper_class, indices=None):
         return [False] * self.num_envs
+
+
+def make_sb3_ppo(venv: VecEnv, net: torch.nn.Module, ppo, seed: int):
+    """Stable-Baselines3's PPO on ``venv`` wrapping ``net``, with the hyperparameters of
+    ``ppo`` (a :class:`drlth.rl.config.PPOConfig`): the reference of ``drlth bench train
+    --vs-sb3`` and of the learning-curve comparison."""
+    from stable_baselines3 import PPO
+
+    return PPO(
+        DrlthSB3Policy,
+        venv,
+        learning_rate=ppo.learning_rate,
+        n_steps=ppo.n_steps,
+        batch_size=ppo.minibatch_size,
+        n_epochs=ppo.n_epochs,
+        gamma=ppo.gamma,
+        gae_lambda=ppo.gae_lambda,
+        clip_range=ppo.clip_range,
+        ent_coef=ppo.ent_coef,
+        vf_coef=ppo.vf_coef,
+        max_grad_norm=ppo.max_grad_norm,
+        policy_kwargs=sb3_policy_kwargs(net),
+        device="cpu",
+        seed=seed,
+        verbose=0,
+    )

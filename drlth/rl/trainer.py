@@ -46,6 +46,7 @@ from drlth.rl.logger import RunLogger
 from drlth.rl.ppo import Episode, RolloutState, advantages, collect, update
 from drlth.rl.storage import FrameRolloutStorage
 from drlth.rl.vecinfo import REWARD_TERMS
+from drlth.sim import set_numba_threads
 
 EnvFactory = Callable[..., Any]
 ModelFactory = Callable[[dict], torch.nn.Module]
@@ -67,16 +68,6 @@ def default_model_factory(model_cfg: dict) -> torch.nn.Module:
 
 def _stage_seed(seed: int, stage: int, restart: int = 0) -> int:
     return int(seed + 1_000_003 * stage + 7919 * restart)
-
-
-def set_sim_threads(n: int) -> int:
-    """Set the Numba threads of the simulator kernels called from this thread (capped at
-    Numba's maximum); returns the previous count."""
-    import numba
-
-    prev = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(int(n), numba.config.NUMBA_NUM_THREADS)))
-    return prev
 
 
 class Trainer:
@@ -101,7 +92,7 @@ class Trainer:
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)
         if cfg.sim_threads:
-            set_sim_threads(cfg.sim_threads)
+            set_numba_threads(cfg.sim_threads)
         with torch.random.fork_rng():
             torch.manual_seed(cfg.seed)
             self.model = (model_factory or default_model_factory)(dict(cfg.model))

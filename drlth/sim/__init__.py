@@ -13,3 +13,14 @@ loaded after this import.
 import os
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
+def set_numba_threads(n: int) -> int:
+    """Set the Numba threads of the kernels called from this thread to ``n`` (clamped to
+    1..NUMBA_NUM_THREADS; 0 means all); returns the previous count."""
+    import numba
+
+    prev = numba.get_num_threads()
+    top = numba.config.NUMBA_NUM_THREADS
+    numba.set_num_threads(top if n == 0 else max(1, min(int(n), top)))
+    return prev

@@ -112,13 +112,11 @@ def run_ours(seed: int, steps: int, out: Path) -> list[tuple[int, float]]:
 
 def run_sb3(seed: int, steps: int) -> list[tuple[int, float]]:
     """(env steps, mean episode return) after each rollout of SB3's PPO."""
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from drlth.rl.sb3 import DrlthSB3Policy, SB3VecAdapter, sb3_policy_kwargs
+    from drlth.rl.sb3 import SB3VecAdapter, make_sb3_ppo
 
     cfg = _cfg(seed, steps)
-    p = cfg.ppo
     with torch.random.fork_rng():
         torch.manual_seed(seed)
         net = TinyNet()
@@ -143,23 +141,8 @@ def run_sb3(seed: int, steps: int) -> list[tuple[int, float]]:
             rows.append((self.num_timesteps, m))
             self.done_returns = []
 
-    algo = PPO(
-        DrlthSB3Policy,
-        SB3VecAdapter(StackedFakeVecEnv(cfg.num_envs, seed), seed=seed),
-        learning_rate=p.learning_rate,
-        n_steps=p.n_steps,
-        batch_size=p.minibatch_size,
-        n_epochs=p.n_epochs,
-        gamma=p.gamma,
-        gae_lambda=p.gae_lambda,
-        clip_range=p.clip_range,
-        ent_coef=p.ent_coef,
-        vf_coef=p.vf_coef,
-        max_grad_norm=p.max_grad_norm,
-        policy_kwargs=sb3_policy_kwargs(net),
-        device="cpu",
-        seed=seed,
-        verbose=0,
+    algo = make_sb3_ppo(
+        SB3VecAdapter(StackedFakeVecEnv(cfg.num_envs, seed), seed=seed), net, cfg.ppo, seed
     )
     algo.learn(steps, callback=Rec())
     return rows

@@ -53,15 +53,7 @@ class MMRL(nn.Module):
         f = cfg.feature_dim
         self.fpv_encoder = FPVEncoder(f)
         self.bev_encoder = BEVEncoder(f)
-        self.head = ActorCriticHead(
-            context_dim=2 * f,
-            hidden=cfg.fusion_hidden,
-            goal_embed=cfg.goal_embed,
-            velocity_embed=cfg.velocity_embed,
-            latent_dim=cfg.latent_dim,
-            v_max=cfg.v_max,
-            w_max=cfg.w_max,
-        )
+        self.head = ActorCriticHead.from_config(cfg, context_dim=2 * f)
         self.log_std = nn.Parameter(torch.full((2,), cfg.log_std_init))
 
     def encode(self, fpv: torch.Tensor, bev: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
