@@ -35,6 +35,12 @@ def add_arguments(parser) -> None:
         help="torch threads while collecting (0: same as the update)",
     )
     parser.add_argument("--chunk-len", type=int, default=32, help="frame-aware chunk length")
+    parser.add_argument(
+        "--precision",
+        choices=("fp32", "bf16"),
+        default="fp32",
+        help="precision of the frame encoders, for both trainers (TrainConfig.precision)",
+    )
 
 
 def _train_cfg(args):
@@ -56,6 +62,7 @@ def _train_cfg(args):
             "curriculum": {"stages": [args.env]},
             "torch_threads": args.threads,
             "collect_threads": args.collect_threads,
+            "precision": args.precision,
             "log": {"csv": False, "tensorboard": False, "progress_bar": False},
         },
     )
@@ -93,6 +100,10 @@ def measure_sb3(cfg, updates: int, env_factory=None, model_factory=None) -> floa
     with torch.random.fork_rng():
         torch.manual_seed(cfg.seed)
         net = model_factory(dict(cfg.model))
+    if cfg.precision != "fp32":
+        from drlth.models.encoders import set_encoder_precision
+
+        set_encoder_precision(net, cfg.precision)
     algo = make_sb3_ppo(SB3VecAdapter(venv, seed=cfg.seed), net, cfg.ppo, cfg.seed)
     batch = cfg.num_envs * cfg.ppo.n_steps
     algo.learn(batch)  # warm-up
@@ -125,6 +136,7 @@ def run(args) -> dict[str, Any]:
         "collect_threads": cfg.collect_threads,
         "sim_threads": cfg.sim_threads,
         "chunk_len": cfg.ppo.chunk_len,
+        "precision": cfg.precision,
     }
     result["env_steps_per_s"] = round(measure_ours(cfg, args.updates), 1)
     if args.vs_sb3:

@@ -100,8 +100,40 @@ class DRLTH(nn.Module):
         """
         h_r, adj_r, att_r = self.temporal_fpv(fr_seq)  # [B, T, F], [B, T, T], [B, H, T, T]
         h_l, adj_l, att_l = self.temporal_bev(fl_seq)
+        return self._fuse_and_head(
+            (h_r, adj_r, att_r), (h_l, adj_l, att_l), fr_seq[:, -1], fl_seq[:, -1], velocity, goal
+        )
+
+    def forward_indexed(
+        self,
+        fr: torch.Tensor,
+        fl: torch.Tensor,
+        window: torch.Tensor,
+        velocity: torch.Tensor,
+        goal: torch.Tensor,
+    ) -> ActorCriticOutput:
+        """``forward_features(fr[window], fl[window], ...)`` for the frame-aware update.
+
+        Per-frame work of the temporal stage (TG-GAT's W x_j and attention halves) runs once
+        per distinct frame instead of once per window slot; the result is the same.
+
+        :param fr: [N, F] FPV features of distinct frames. :param fl: [N, F] BEV features.
+        :param window: int64 [B, T] rows of ``fr`` / ``fl`` forming each window, oldest first.
+        """
+        temporal = []
+        for stage, x in ((self.temporal_fpv, fr), (self.temporal_bev, fl)):
+            if hasattr(stage, "forward_indexed"):
+                temporal.append(stage.forward_indexed(x, window))
+            else:
+                temporal.append(stage(x[window]))
+        last = window[:, -1]
+        return self._fuse_and_head(temporal[0], temporal[1], fr[last], fl[last], velocity, goal)
+
+    def _fuse_and_head(self, temporal_r, temporal_l, fr_now, fl_now, velocity, goal):
+        h_r, adj_r, att_r = temporal_r
+        h_l, adj_l, att_l = temporal_l
         f_rl, extras = self.fusion(h_r, h_l, adj_r, adj_l)  # [B, F]
-        context = torch.cat([f_rl, fr_seq[:, -1], fl_seq[:, -1]], dim=-1)  # [B, 3F]
+        context = torch.cat([f_rl, fr_now, fl_now], dim=-1)  # [B, 3F]
         mean, value = self.head(context, velocity, goal)
         extras["adjacency_fpv"], extras["adjacency_bev"] = adj_r, adj_l
         if att_r is not None:

@@ -79,22 +79,55 @@ class TGGAT(nn.Module):
             return self.time_bias
         return temporal_bias(n, self.beta, self.lam).to(like)
 
+    def node_terms(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The per-node part of Eq. 12-13: z = W x and the two halves of a^T [z_i || z_j].
+
+        It depends on one frame only, so the frame-aware update computes it once per distinct
+        frame (:meth:`forward_indexed`).
+
+        :param x: [..., F_in]. :returns: (z [..., H, C], s_dst [..., H], s_src [..., H]).
+        """
+        z = self.lin(x).unflatten(-1, (self.heads, self.head_dim))
+        return z, (z * self.att_dst).sum(-1), (z * self.att_src).sum(-1)
+
+    def attend(
+        self, z: torch.Tensor, s_dst: torch.Tensor, s_src: torch.Tensor, adj: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Eq. 13-15 from the node terms of the T nodes of each window.
+
+        :param z: [B, T, H, C]; ``s_dst``, ``s_src`` [B, T, H]; ``adj`` bool [B, T, T].
+        :returns: (h [B, T, H*C], adj, attention [B, H, T, T]).
+        """
+        n = z.shape[1]
+        e = F.leaky_relu(
+            s_dst.transpose(1, 2).unsqueeze(-1) + s_src.transpose(1, 2).unsqueeze(-2),
+            self.negative_slope,
+        )
+        e = e + self._bias(n, e)  # [B, H, T, T], Eq. 13
+        e = e.masked_fill(~adj.unsqueeze(1), _NEG)
+        attn = torch.softmax(e, dim=-1)  # Eq. 14, [B, H, T, T]
+        out = attn @ z.transpose(1, 2)  # [B, H, T, C]
+        h = torch.relu(out.transpose(1, 2).flatten(2))  # Eq. 15, [B, T, H*C]
+        return h, adj, attn
+
     def forward(
         self, x: torch.Tensor, adj: torch.Tensor | None = None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """:param x: [B, T, F_in] frame features. :param adj: optional bool [B, T, T] graph
         (with self-loops); computed from Eq. 11 when omitted.
         :returns: (h [B, T, H*C], adj [B, T, T], attention [B, H, T, T])."""
-        b, n, _ = x.shape
         if adj is None:
             adj = cosine_adjacency(x, self.threshold)
-        z = self.lin(x).view(b, n, self.heads, self.head_dim)  # [B, T, H, C]
-        s_dst = (z * self.att_dst).sum(-1).transpose(1, 2)  # [B, H, T]
-        s_src = (z * self.att_src).sum(-1).transpose(1, 2)  # [B, H, T]
-        e = F.leaky_relu(s_dst.unsqueeze(-1) + s_src.unsqueeze(-2), self.negative_slope)
-        e = e + self._bias(n, e)  # [B, H, T, T], Eq. 13
-        e = e.masked_fill(~adj.unsqueeze(1), _NEG)
-        attn = torch.softmax(e, dim=-1)  # Eq. 14, [B, H, T, T]
-        out = attn @ z.transpose(1, 2)  # [B, H, T, C]
-        h = torch.relu(out.transpose(1, 2).reshape(b, n, self.heads * self.head_dim))  # Eq. 15
-        return h, adj, attn
+        return self.attend(*self.node_terms(x), adj)
+
+    def forward_indexed(
+        self, x: torch.Tensor, window: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Same result as ``forward(x[window])``, with the node terms computed once per frame.
+
+        :param x: [N, F_in] distinct frame features. :param window: int64 [B, T] rows of ``x``
+            forming each window, oldest first.
+        """
+        adj = cosine_adjacency(x[window], self.threshold)
+        z, s_dst, s_src = self.node_terms(x)
+        return self.attend(z[window], s_dst[window], s_src[window], adj)

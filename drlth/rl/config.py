@@ -154,6 +154,12 @@ class TrainConfig:
     launches cost more than they save, and beside torch they oversubscribe the cores:
     ``drlth bench train`` measured 387 env steps/s with 1 and 35 with 2 on the 2-core machine
     (docs/TRAINING.md)."""
+    precision: str = "fp32"
+    """Numeric precision of the frame encoders (R-CNN, L-CNN), while acting and in the update:
+    ``fp32`` or ``bf16`` (bfloat16 autocast; the rest of the network, the losses and the
+    optimizer stay float32). *Decision*: fp32 by default; bf16 is a speed option for CPUs
+    with native bfloat16 (AVX512-BF16 / AMX), measured in docs/TRAINING.md, and slow where
+    bfloat16 is emulated."""
     log: LogConfig = field(default_factory=LogConfig)
     """Logging options."""
 
@@ -162,6 +168,8 @@ class TrainConfig:
             raise ConfigError("num_envs, total_timesteps and history must be >= 1")
         if self.checkpoint_every < 1 or self.keep_checkpoints < 1:
             raise ConfigError("checkpoint_every and keep_checkpoints must be >= 1")
+        if self.precision not in ("fp32", "bf16"):
+            raise ConfigError(f"precision must be 'fp32' or 'bf16', got {self.precision!r}")
         if self.sim_threads < 0:
             raise ConfigError(f"sim_threads must be >= 0, got {self.sim_threads}")
         if self.init_log_std is not None and not -6.0 <= self.init_log_std <= 1.0:

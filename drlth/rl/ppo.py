@@ -122,17 +122,17 @@ def ppo_loss(
 def evaluate_batch(model: torch.nn.Module, batch: dict[str, np.ndarray]):
     """Forward a frame-aware minibatch (see ``FrameRolloutStorage.chunk_batch``).
 
-    Each distinct frame is encoded once; windows are gathered by index.
+    Each distinct frame is encoded once; windows are gathered by index (by the model's
+    ``forward_indexed`` when it has one, which also runs per-frame layers once per frame).
 
     :returns: the model output (``.mean`` [B, 2], ``.value`` [B]).
     """
     fr, fl = model.encode(torch.from_numpy(batch["fpv"]), torch.from_numpy(batch["bev"]))
     win = torch.from_numpy(batch["window"])  # [B, T]
-    fr_seq = fr[win]  # [B, T, F]
-    fl_seq = fl[win]  # [B, T, F]
-    return model.forward_features(
-        fr_seq, fl_seq, torch.from_numpy(batch["velocity"]), torch.from_numpy(batch["goal"])
-    )
+    velocity, goal = torch.from_numpy(batch["velocity"]), torch.from_numpy(batch["goal"])
+    if hasattr(model, "forward_indexed"):  # per-frame work once per distinct frame
+        return model.forward_indexed(fr, fl, win, velocity, goal)
+    return model.forward_features(fr[win], fl[win], velocity, goal)  # [B, T, F] windows
 
 
 def minibatch_loss(

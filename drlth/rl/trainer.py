@@ -96,6 +96,17 @@ class Trainer:
         with torch.random.fork_rng():
             torch.manual_seed(cfg.seed)
             self.model = (model_factory or default_model_factory)(dict(cfg.model))
+        if cfg.precision != "fp32":
+            from drlth.models.encoders import bf16_native, set_encoder_precision
+
+            if not set_encoder_precision(self.model, cfg.precision):
+                raise ConfigError(
+                    f"precision {cfg.precision!r} needs a model with drlth FPV/BEV encoders"
+                )
+            if not bf16_native():
+                warnings.warn(
+                    "this CPU has no native bfloat16: precision bf16 will be slow", stacklevel=2
+                )
         # fused: one kernel for all parameters (the per-tensor loop cost ~12% of an update)
         self.optimizer = torch.optim.Adam(
             self.model.parameters(), lr=cfg.ppo.learning_rate, eps=1e-5, fused=True

@@ -209,3 +209,28 @@ def test_loads_the_trainer_checkpoint_layout(tmp_path):
         assert type(loaded) is type(model)
         with torch.no_grad():
             torch.testing.assert_close(loaded(obs).mean, model(obs).mean, atol=0, rtol=0)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_forward_indexed_equals_gathered_windows(name, gen):
+    """The frame-aware update's path (per-frame TG-GAT terms once per distinct frame) gives
+    the outputs and gradients of gathering the windows first."""
+    model = seeded(name, feature_dim=32, fusion_hidden=32)
+    fr = torch.randn(11, 32, generator=gen, requires_grad=True)
+    fl = torch.randn(11, 32, generator=gen, requires_grad=True)
+    fl.data[4] = fl.data[3] * 2.0  # parallel frames: a cosine edge for the graph
+    window = torch.tensor([[0, 0, 1, 2, 3, 4], [5, 6, 7, 8, 9, 10], [3, 4, 4, 4, 4, 4]])
+    vel, goal = torch.rand(3, 2, generator=gen), torch.rand(3, 3, generator=gen)
+    a = model.forward_indexed(fr, fl, window, vel, goal)
+    b = model.forward_features(fr[window], fl[window], vel, goal)
+    torch.testing.assert_close(a.mean, b.mean, atol=1e-6, rtol=1e-5)
+    torch.testing.assert_close(a.value, b.value, atol=1e-6, rtol=1e-5)
+    assert torch.equal(a.extras["adjacency_bev"], b.extras["adjacency_bev"])
+    assert a.extras["adjacency_bev"][2, 0, 1]  # the edge exists
+    params = [fr, fl, *model.parameters()]
+    ga = torch.autograd.grad(a.mean.sum() + a.value.sum(), params, allow_unused=True)
+    gb = torch.autograd.grad(b.mean.sum() + b.value.sum(), params, allow_unused=True)
+    for x, y in zip(ga, gb, strict=True):
+        assert (x is None) == (y is None)
+        if x is not None:
+            torch.testing.assert_close(x, y, atol=1e-5, rtol=1e-4)

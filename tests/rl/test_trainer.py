@@ -136,3 +136,24 @@ def test_wall_time_limit_stops_after_the_passing_update_with_a_checkpoint(tmp_pa
     tr.close()
     assert tr.updates == 1 and tr.global_step == 64  # not the 6 updates of total_timesteps
     assert (tmp_path / "run" / "checkpoints" / "latest").read_text().strip() == "update_00000001"
+
+
+def test_bf16_precision_trains_drlth_encoders_and_needs_them(tmp_path):
+    from drlth.models.encoders import FPVEncoder
+    from drlth.rl.trainer import default_model_factory
+
+    with pytest.raises(ConfigError, match="precision"):
+        load_dataclass(TrainConfig, {"precision": "fp16"})
+    with pytest.raises(ConfigError, match="FPV/BEV encoders"):
+        Trainer.create(_cfg(precision="bf16"), tmp_path / "tiny", **F)
+    model = {"name": "drlth", "feature_dim": 16, "fusion_hidden": 16, "latent_dim": 16}
+    cfg = _cfg(precision="bf16", model=model)
+    tr = Trainer.create(
+        cfg, tmp_path / "run", env_factory=fake_env_factory, model_factory=default_model_factory
+    )
+    before = tr.model.fpv_encoder.conv[0].weight.detach().clone()
+    row = tr.train_update()
+    tr.close()
+    assert all(m.precision == "bf16" for m in tr.model.modules() if isinstance(m, FPVEncoder))
+    assert np.isfinite(row["value_loss"]) and np.isfinite(row["policy_loss"])
+    assert not torch.equal(before, tr.model.fpv_encoder.conv[0].weight)  # it learned
