@@ -98,11 +98,11 @@ class FPVEncoder(_Encoder):
         super().__init__()
         self.conv = nn.Sequential(
             nn.Conv2d(1, 16, kernel_size=8, stride=4),
-            nn.ReLU(),
+            nn.ReLU(inplace=True),
             nn.Conv2d(16, 32, kernel_size=4, stride=2),
-            nn.ReLU(),
+            nn.ReLU(inplace=True),
             nn.Conv2d(32, 32, kernel_size=3, stride=1),
-            nn.ReLU(),
+            nn.ReLU(inplace=True),
         )
         _channels_last(self.conv)
         self.fc = nn.Linear(32 * 7 * 7, feature_dim)
@@ -123,11 +123,11 @@ class BEVEncoder(_Encoder):
         super().__init__()
         self.conv = nn.Sequential(
             nn.Conv2d(1, 16, kernel_size=5, stride=2, padding=2),
-            nn.ReLU(),
+            nn.ReLU(inplace=True),
             nn.Conv2d(16, 32, kernel_size=3, stride=2, padding=1),
-            nn.ReLU(),
+            nn.ReLU(inplace=True),
             nn.Conv2d(32, 32, kernel_size=3, stride=2, padding=1),
-            nn.ReLU(),
+            nn.ReLU(inplace=True),
         )
         _channels_last(self.conv)
         self.fc = nn.Linear(32 * 8 * 8, feature_dim)

@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from drlth.rl.alloc import keep_freed_memory
 from drlth.rl.ppo import ACTION_HIGH, ACTION_LOW, evaluate_batch
 from drlth.rl.storage import FrameRolloutStorage, compute_gae
 from drlth.rl.vecinfo import final_info_value
@@ -216,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     from drlth.planners.route import RouteFollower
 
     torch.set_num_threads(a.threads)
+    keep_freed_memory()
     from drlth.sim import set_numba_threads
 
     set_numba_threads(1)  # see TrainConfig.sim_threads

@@ -32,6 +32,7 @@ import torch
 import drlth
 from drlth.config import dump_yaml, load_dataclass, to_dict
 from drlth.errors import CheckpointError, ConfigError
+from drlth.rl.alloc import keep_freed_memory
 from drlth.rl.checkpoint import (
     find_latest,
     join_arrays,
@@ -93,6 +94,7 @@ class Trainer:
             torch.set_num_threads(cfg.torch_threads)
         if cfg.sim_threads:
             set_numba_threads(cfg.sim_threads)
+        keep_freed_memory()  # big activations reuse heap memory (no page faults per update)
         with torch.random.fork_rng():
             torch.manual_seed(cfg.seed)
             self.model = (model_factory or default_model_factory)(dict(cfg.model))
