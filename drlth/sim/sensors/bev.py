@@ -41,6 +41,14 @@ class BevTables:
     """int32 [S*S] index of the LiDAR beam nearest the cell's azimuth"""
     inner: np.ndarray
     """int32 [N] flat indices of the cells closer than the LiDAR range"""
+    inner_x: np.ndarray
+    """float64 [N] ``x`` of the inner cells (contiguous: the render streams through them)"""
+    inner_y: np.ndarray
+    """float64 [N] ``y`` of the inner cells"""
+    inner_dist: np.ndarray
+    """float64 [N] ``dist`` of the inner cells"""
+    inner_beam: np.ndarray
+    """int32 [N] ``beam`` of the inner cells"""
 
 
 def bev_tables(size: int, cell: float, beams: int, max_range: float) -> BevTables:
@@ -54,37 +62,63 @@ def bev_tables(size: int, cell: float, beams: int, max_range: float) -> BevTable
     beam = np.rint(ang / (2 * math.pi / beams)).astype(np.int64) % beams
     dist = np.hypot(x, y)
     inner = np.flatnonzero(dist < max_range).astype(np.int32)
-    return BevTables(x=x, y=y, dist=dist, beam=beam.astype(np.int32), inner=inner)
+    beam = beam.astype(np.int32)
+    return BevTables(
+        x=x,
+        y=y,
+        dist=dist,
+        beam=beam,
+        inner=inner,
+        inner_x=np.ascontiguousarray(x[inner]),
+        inner_y=np.ascontiguousarray(y[inner]),
+        inner_dist=np.ascontiguousarray(dist[inner]),
+        inner_beam=np.ascontiguousarray(beam[inner]),
+    )
+
+
+@njit(cache=True, inline="always")
+def _cell_index(f):
+    """int32 of a floored coordinate, clamped to [-1, 2e9]: the bounds test stays exact."""
+    return np.int32(min(max(f, -1.0), 2e9))
 
 
 @njit(cache=True)
 def bev_render(
-    x, y, yaw, discs, boxes, vis, bx, by, bdist, bbeam, inner, size, cell, code, ox, oy, res, out
-):
+    x, y, yaw, discs, boxes, vis, bx, by, inner, ix, iy, idist, ibeam, size, cell, code, ox, oy,
+    res, cells, out,
+):  # fmt: skip
     """BEV map of one environment (clean), written into ``out``.
 
     :param x, y, yaw: robot pose (world frame).
     :param discs: [Md, 4]; boxes: [Mb, 6] (see ARCHITECTURE.md).
     :param vis: float32 [R] per-beam visible range [m] (LiDAR ranges after weather).
-    :param bx, by, bdist, bbeam, inner: tables from :func:`bev_tables`.
+    :param bx, by, inner, ix, iy, idist, ibeam: tables from :func:`bev_tables` (``x``, ``y``,
+        ``inner``, ``inner_x``, ``inner_y``, ``inner_dist``, ``inner_beam``).
     :param code: uint8 [Y, X] packed map codes (bit 0 drivable, bit 1 occluder).
+    :param cells: int32 [2, >= N] scratch: map column and row of each inner cell.
     :param out: uint8 [S, S].
     """
     ny, nx = code.shape
     c = math.cos(yaw)
     s = math.sin(yaw)
     inv = 1.0 / res
+    n = inner.shape[0]
+    cols = cells[0]
+    rows = cells[1]
+    # map cell of every inner cell: a branch-free pass over contiguous tables (SIMD)
+    for q in range(n):
+        wx = x + c * ix[q] - s * iy[q]
+        wy = y + s * ix[q] + c * iy[q]
+        cols[q] = _cell_index(math.floor((wx - ox) * inv))
+        rows[q] = _cell_index(math.floor((wy - oy) * inv))
     out[:] = 0
     flat = out.reshape(out.size)  # a view: cell p is flat[p] (no integer division per cell)
-    for q in range(inner.shape[0]):
-        p = inner[q]
-        if bdist[p] < vis[bbeam[p]]:
-            wx = x + c * bx[p] - s * by[p]
-            wy = y + s * bx[p] + c * by[p]
-            col = int(math.floor((wx - ox) * inv))
-            row = int(math.floor((wy - oy) * inv))
+    for q in range(n):
+        if idist[q] < vis[ibeam[q]]:
+            col = cols[q]
+            row = rows[q]
             if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
-                flat[p] = 1
+                flat[inner[q]] = 1
     half = size / 2 - 0.5
     invc = 1.0 / cell
     for i in range(discs.shape[0]):

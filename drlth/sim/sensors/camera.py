@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from drlth.sim.sensors.bev import _cell_index
 from drlth.sim.sensors.lidar import slab_2d
 from drlth.sim.sensors.noise import draw, stream_key
 from drlth.sim.sensors.raster import trace_occluders
@@ -63,6 +64,14 @@ class CameraTables:
     """int32 [H*W] index of the nearest occluder ray"""
     pix: np.ndarray
     """int32 [N] flat indices of the valid pixels (the only ones that can be 1)"""
+    pix_gx: np.ndarray
+    """float64 [N] ``gx`` of the valid pixels (contiguous: the render streams through them)"""
+    pix_gy: np.ndarray
+    """float64 [N] ``gy`` of the valid pixels"""
+    pix_s: np.ndarray
+    """float64 [N] ``s`` of the valid pixels"""
+    pix_ray: np.ndarray
+    """int32 [N] ``ray`` of the valid pixels"""
     ray_c: np.ndarray
     """float64 [K] robot-frame directions of the occluder rays"""
     ray_s: np.ndarray
@@ -104,6 +113,8 @@ def camera_tables(
     ray_a = np.linspace(-amax, amax, rays) if rays > 1 else np.zeros(1)
     step = (2 * amax / (rays - 1)) if rays > 1 and amax > 0 else 1.0
     ray = np.clip(np.rint((az + amax) / step), 0, rays - 1).astype(np.int32)
+    s = np.where(valid, s, 0.0)
+    pix = np.flatnonzero(valid).astype(np.int32)
     return CameraTables(
         valid=valid.astype(np.uint8),
         dx=dx,
@@ -112,9 +123,13 @@ def camera_tables(
         gx=gx,
         gy=gy,
         tg=np.where(valid, tg, 0.0),
-        s=np.where(valid, s, 0.0),
+        s=s,
         ray=ray,
-        pix=np.flatnonzero(valid).astype(np.int32),
+        pix=pix,
+        pix_gx=np.ascontiguousarray(gx[pix]),
+        pix_gy=np.ascontiguousarray(gy[pix]),
+        pix_s=np.ascontiguousarray(s[pix]),
+        pix_ray=np.ascontiguousarray(ray[pix]),
         ray_c=np.cos(ray_a),
         ray_s=np.sin(ray_a),
         focal=f,
@@ -135,16 +150,15 @@ def fpv_render(
     max_range,
     focal,
     pitch,
-    valid,
     tdx,
     tdy,
     tdz,
-    tgx,
-    tgy,
     ttg,
-    ts,
-    tray,
     pix,
+    pgx,
+    pgy,
+    ps,
+    pray,
     ray_c,
     ray_s,
     code,
@@ -153,6 +167,7 @@ def fpv_render(
     oy,
     res,
     occ,
+    cells,
     out,
 ):
     """FPV mask of one environment (clean), written into ``out``.
@@ -160,9 +175,11 @@ def fpv_render(
     :param x, y, yaw: robot pose (world frame).
     :param discs: [Md, 4]; boxes: [Mb, 6].
     :param cam_x, cam_y, cam_h: camera mount [m] in the robot frame.
-    :param valid..tray: per-pixel tables; pix: valid pixel list; ray_c, ray_s: occluder
-        rays (robot frame).
+    :param tdx, tdy, tdz, ttg: per-pixel tables (``dx``, ``dy``, ``dz``, ``tg``); pix: valid
+        pixel list; pgx, pgy, ps, pray: their ``gx``, ``gy``, ``s``, ``ray``; ray_c, ray_s:
+        occluder rays (robot frame).
     :param occ: float64 [K] scratch: distance to the first occluder per ray [m].
+    :param cells: int32 [2, >= N] scratch: map column and row of each valid pixel.
     :param out: uint8 [H, W].
     """
     hh, ww = out.shape
@@ -180,17 +197,24 @@ def fpv_render(
         wdx = c * ray_c[k] - s * ray_s[k]
         wdy = s * ray_c[k] + c * ray_s[k]
         occ[k] = trace_occluders(gx0, gy0, wdx, wdy, tmax, clear) * res
+    n = pix.shape[0]
+    cols = cells[0]
+    rows = cells[1]
+    # map cell of every valid pixel's ground point: a branch-free pass over contiguous
+    # tables (SIMD)
+    for q in range(n):
+        wx = x + c * pgx[q] - s * pgy[q]
+        wy = y + s * pgx[q] + c * pgy[q]
+        cols[q] = _cell_index(math.floor((wx - ox) * inv))
+        rows[q] = _cell_index(math.floor((wy - oy) * inv))
     out[:] = 0
     flat = out.reshape(out.size)  # a view: pixel p is flat[p] (no integer division per pixel)
-    for q in range(pix.shape[0]):
-        p = pix[q]
-        if ts[p] < occ[tray[p]]:
-            wx = x + c * tgx[p] - s * tgy[p]
-            wy = y + s * tgx[p] + c * tgy[p]
-            col = int(math.floor((wx - ox) * inv))
-            row = int(math.floor((wy - oy) * inv))
+    for q in range(n):
+        if ps[q] < occ[pray[q]]:
+            col = cols[q]
+            row = rows[q]
             if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
-                flat[p] = 1
+                flat[pix[q]] = 1
     cp = math.cos(pitch)
     sp = math.sin(pitch)
     for i in range(discs.shape[0]):

@@ -51,22 +51,23 @@ def observe_batch(
     lidar_range,
     bx,
     by,
-    bdist,
-    bbeam,
     binner,
+    bix,
+    biy,
+    bidist,
+    bibeam,
     bev_size,
     bev_cell,
     cam,
-    valid,
     tdx,
     tdy,
     tdz,
-    tgx,
-    tgy,
     ttg,
-    ts,
-    tray,
     tpix,
+    tpgx,
+    tpgy,
+    tps,
+    tpray,
     ray_c,
     ray_s,
     code,
@@ -76,6 +77,7 @@ def observe_batch(
     res,
     vis,
     occ,
+    cells,
     fpv,
     bev,
     ranges,
@@ -87,7 +89,8 @@ def observe_batch(
     :param wtab: float64 [4, N_WEATHER_PARAMS] from ``weather_table``.
     :param p_miss: float64 [4, H*W] camera miss probability per weather and pixel.
     :param cam: float64 [6] camera_x, camera_y, camera_height, camera_range, focal, pitch.
-    :param vis: float32 [E, R] scratch; occ: float64 [E, K] scratch.
+    :param vis: float32 [E, R] scratch; occ: float64 [E, K] scratch; cells: int32 [E, 2, N]
+        scratch (N >= the inner BEV cells and the valid FPV pixels).
     :param fpv: uint8 [E, H, W]; bev: uint8 [E, S, S]; ranges: float32 [E, R] outputs.
     """
     for e in prange(pose.shape[0]):
@@ -106,14 +109,14 @@ def observe_batch(
             wtab[w, P_SPUR_MIN], wtab[w, P_SPUR_MAX], sd, st,
         )  # fmt: skip
         bev_render(
-            x, y, yaw, discs[e], boxes[e], vis[e], bx, by, bdist, bbeam, binner, bev_size, bev_cell,
-            code, ox, oy, res, bev[e],
+            x, y, yaw, discs[e], boxes[e], vis[e], bx, by, binner, bix, biy, bidist, bibeam,
+            bev_size, bev_cell, code, ox, oy, res, cells[e], bev[e],
         )  # fmt: skip
         bev_flip(bev[e], wtab[w, P_BEV_FLIP], sd, st)
         fpv_render(
             x, y, yaw, discs[e], boxes[e], cam[0], cam[1], cam[2], cam[3], cam[4], cam[5],
-            valid, tdx, tdy, tdz, tgx, tgy, ttg, ts, tray, tpix, ray_c, ray_s, code, clear,
-            ox, oy, res, occ[e], fpv[e],
+            tdx, tdy, tdz, ttg, tpix, tpgx, tpgy, tps, tpray, ray_c, ray_s, code, clear,
+            ox, oy, res, occ[e], cells[e], fpv[e],
         )  # fmt: skip
         fpv_weather(fpv[e], tpix, p_miss[w], wtab[w, P_CAM_FLIP], sd, st)
 
@@ -174,6 +177,8 @@ class SensorRig:
         )  # float64 [4, H*W]
         self._vis = np.zeros((0, c.beams), np.float32)
         self._occ = np.zeros((0, c.camera_occluder_rays), np.float64)
+        self._n_cells = max(len(self.bev_tables.inner), len(t.pix), 1)
+        self._cells = np.zeros((0, 2, self._n_cells), np.int32)
 
     def allocate(self, num_envs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Output buffers: fpv uint8 [E, H, W], bev uint8 [E, S, S], ranges float32 [E, R]."""
@@ -259,15 +264,16 @@ class SensorRig:
         if self._vis.shape[0] < e:
             self._vis = np.zeros((e, c.beams), np.float32)
             self._occ = np.zeros((e, c.camera_occluder_rays), np.float64)
+            self._cells = np.zeros((e, 2, self._n_cells), np.int32)
         b = self.bev_tables
         t = self.cam_tables
         observe_batch(
             pose, discs, boxes, weather, seed, step, self.weather_table, self.camera_miss,
             self.dir_c, self.dir_s, float(c.lidar_range),
-            b.x, b.y, b.dist, b.beam, b.inner, c.bev_size, float(c.bev_cell),
-            self._cam, t.valid, t.dx, t.dy, t.dz, t.gx, t.gy, t.tg, t.s, t.ray, t.pix,
-            t.ray_c, t.ray_s,
+            b.x, b.y, b.inner, b.inner_x, b.inner_y, b.inner_dist, b.inner_beam, c.bev_size,
+            float(c.bev_cell), self._cam, t.dx, t.dy, t.dz, t.tg, t.pix, t.pix_gx, t.pix_gy,
+            t.pix_s, t.pix_ray, t.ray_c, t.ray_s,
             self.code, self.clearance, float(self.origin[0]), float(self.origin[1]),
-            self.resolution, self._vis[:e], self._occ[:e], fpv, bev, ranges,
+            self.resolution, self._vis[:e], self._occ[:e], self._cells[:e], fpv, bev, ranges,
         )  # fmt: skip
         return fpv, bev, ranges
