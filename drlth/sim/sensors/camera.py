@@ -37,7 +37,7 @@ from numba import njit
 from drlth.sim.sensors.bev import _cell_index
 from drlth.sim.sensors.lidar import slab_2d
 from drlth.sim.sensors.noise import draw, stream_key
-from drlth.sim.sensors.raster import trace_occluders
+from drlth.sim.sensors.raster import trace_occluders, trace_occluders4
 
 STREAM_CAM_MISS = 1
 STREAM_CAM_FLIP = 2
@@ -193,7 +193,22 @@ def fpv_render(
     gx0 = (cwx - ox) * inv
     gy0 = (cwy - oy) * inv
     tmax = max_range * inv
-    for k in range(ray_c.shape[0]):
+    nk = ray_c.shape[0]
+    n4 = nk - nk % 4
+    for k in range(0, n4, 4):  # 4 rays at a time in lockstep (see trace_occluders4)
+        t0, t1, t2, t3 = trace_occluders4(
+            gx0, gy0,
+            c * ray_c[k] - s * ray_s[k], s * ray_c[k] + c * ray_s[k], tmax,
+            c * ray_c[k + 1] - s * ray_s[k + 1], s * ray_c[k + 1] + c * ray_s[k + 1], tmax,
+            c * ray_c[k + 2] - s * ray_s[k + 2], s * ray_c[k + 2] + c * ray_s[k + 2], tmax,
+            c * ray_c[k + 3] - s * ray_s[k + 3], s * ray_c[k + 3] + c * ray_s[k + 3], tmax,
+            clear,
+        )  # fmt: skip
+        occ[k] = t0 * res
+        occ[k + 1] = t1 * res
+        occ[k + 2] = t2 * res
+        occ[k + 3] = t3 * res
+    for k in range(n4, nk):
         wdx = c * ray_c[k] - s * ray_s[k]
         wdy = s * ray_c[k] + c * ray_s[k]
         occ[k] = trace_occluders(gx0, gy0, wdx, wdy, tmax, clear) * res

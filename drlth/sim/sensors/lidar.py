@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from drlth.sim.sensors.noise import draw, stream_key
-from drlth.sim.sensors.raster import trace_occluders
+from drlth.sim.sensors.raster import trace_occluders, trace_occluders4
 
 _TWO_PI = 2.0 * math.pi
 
@@ -156,7 +156,31 @@ def lidar_scan(x, y, yaw, discs, boxes, dir_c, dir_s, max_range, clear, ox, oy, 
     # occluder cells, only up to the nearest agent return
     gx = (x - ox) / res
     gy = (y - oy) / res
-    for k in range(nb):
+    # 4 beams at a time in lockstep (same results as one by one, see trace_occluders4)
+    n4 = nb - nb % 4
+    for k in range(0, n4, 4):
+        m0 = out[k] / res
+        m1 = out[k + 1] / res
+        m2 = out[k + 2] / res
+        m3 = out[k + 3] / res
+        t0, t1, t2, t3 = trace_occluders4(
+            gx, gy,
+            c * dir_c[k] - s * dir_s[k], s * dir_c[k] + c * dir_s[k], m0,
+            c * dir_c[k + 1] - s * dir_s[k + 1], s * dir_c[k + 1] + c * dir_s[k + 1], m1,
+            c * dir_c[k + 2] - s * dir_s[k + 2], s * dir_c[k + 2] + c * dir_s[k + 2], m2,
+            c * dir_c[k + 3] - s * dir_s[k + 3], s * dir_c[k + 3] + c * dir_s[k + 3], m3,
+            clear,
+        )  # fmt: skip
+        # a beam with tmax <= 0 returns tmax: never written, as it is never traced alone
+        if t0 < m0:
+            out[k] = t0 * res
+        if t1 < m1:
+            out[k + 1] = t1 * res
+        if t2 < m2:
+            out[k + 2] = t2 * res
+        if t3 < m3:
+            out[k + 3] = t3 * res
+    for k in range(n4, nb):
         wdx = c * dir_c[k] - s * dir_s[k]
         wdy = s * dir_c[k] + c * dir_s[k]
         tmax = out[k] / res

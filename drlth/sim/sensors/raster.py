@@ -168,3 +168,65 @@ def trace_occluders(px, py, dx, dy, tmax, clear):
             t = max(t, ty)
             iy += stepy
     return tmax
+
+
+@njit(cache=True, inline="always")
+def _trace_step(px, py, dx, dy, tmax, clear, t, ix, iy):
+    """One pass of the loop of :func:`trace_occluders`: returns (t, ix, iy, done).
+
+    When done, ``t`` is what :func:`trace_occluders` returns.
+    """
+    ny, nx = clear.shape
+    if not (t < tmax):
+        return tmax, ix, iy, True
+    if ix < 0 or ix >= nx or iy < 0 or iy >= ny:
+        te = _enter_rect(px, py, dx, dy, t, float(nx), float(ny))
+        if te < 0.0 or te >= tmax:
+            return tmax, ix, iy, True
+        t = te
+        ix = min(max(int(math.floor(px + t * dx)), 0), nx - 1)
+        iy = min(max(int(math.floor(py + t * dy)), 0), ny - 1)
+        return t, ix, iy, False
+    k = clear[iy, ix]
+    if k == 0:
+        return t, ix, iy, True
+    if k >= 2:
+        t += k - 1
+        ix = int(math.floor(px + t * dx))
+        iy = int(math.floor(py + t * dy))
+        return t, ix, iy, False
+    tx = ((ix + (1 if dx > 0.0 else 0)) - px) / dx if dx != 0.0 else 1e300
+    ty = ((iy + (1 if dy > 0.0 else 0)) - py) / dy if dy != 0.0 else 1e300
+    if tx < ty:
+        t = max(t, tx)
+        ix += 1 if dx > 0.0 else -1
+    else:
+        t = max(t, ty)
+        iy += 1 if dy > 0.0 else -1
+    return t, ix, iy, False
+
+
+@njit(cache=True)
+def trace_occluders4(px, py, dx0, dy0, m0, dx1, dy1, m1, dx2, dy2, m2, dx3, dy3, m3, clear):
+    """:func:`trace_occluders` of 4 rays from one origin (direction ``dx_i, dy_i``, limit
+    ``m_i``), traced in lockstep: returns the 4 results.
+
+    The rays' chains of dependent lookups interleave, so 4 rays take little longer
+    than 1; each result equals :func:`trace_occluders` exactly (the same steps per ray).
+    """
+    ix = int(math.floor(px))
+    iy = int(math.floor(py))
+    t0 = t1 = t2 = t3 = 0.0
+    x0 = x1 = x2 = x3 = ix
+    y0 = y1 = y2 = y3 = iy
+    d0 = d1 = d2 = d3 = False
+    while not (d0 and d1 and d2 and d3):
+        if not d0:
+            t0, x0, y0, d0 = _trace_step(px, py, dx0, dy0, m0, clear, t0, x0, y0)
+        if not d1:
+            t1, x1, y1, d1 = _trace_step(px, py, dx1, dy1, m1, clear, t1, x1, y1)
+        if not d2:
+            t2, x2, y2, d2 = _trace_step(px, py, dx2, dy2, m2, clear, t2, x2, y2)
+        if not d3:
+            t3, x3, y3, d3 = _trace_step(px, py, dx3, dy3, m3, clear, t3, x3, y3)
+    return t0, t1, t2, t3

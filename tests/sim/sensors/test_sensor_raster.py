@@ -5,7 +5,12 @@ import math
 import numpy as np
 from sensor_reference import occluder_cells, ray_cells
 
-from drlth.sim.sensors.raster import chebyshev_clearance, pack_map, trace_occluders
+from drlth.sim.sensors.raster import (
+    chebyshev_clearance,
+    pack_map,
+    trace_occluders,
+    trace_occluders4,
+)
 
 
 def test_pack_map_bits():
@@ -61,3 +66,26 @@ def test_trace_axis_aligned_rays_hit_cell_faces():
     assert trace_occluders(7.5, 9.5, 0.0, -1.0, 20.0, clear) == 3.5
     assert trace_occluders(0.5, 5.5, -1.0, 0.0, 20.0, clear) == 20.0
     assert trace_occluders(7.2, 5.3, 1.0, 0.0, 20.0, clear) == 0.0
+
+
+def test_trace4_equals_four_single_traces_bit_for_bit():
+    rng = np.random.default_rng(3)
+    occ = rng.random((60, 50)) < 0.03
+    occ[20:25, 10:14] = True
+    clear = chebyshev_clearance(pack_map(np.zeros(occ.shape, bool), occ))
+    n_hit = 0
+    for _ in range(300):
+        o = rng.uniform([-10, -10], [60, 70])
+        a = rng.uniform(-math.pi, math.pi, 4)
+        a[1] = a[0] + 1e-3  # neighbouring beams, as the sensors trace them
+        a[2] = round(a[2] / (math.pi / 2)) * (math.pi / 2)  # axis-aligned
+        d = np.stack([np.cos(a), np.sin(a)], 1)
+        d[2] = np.round(d[2])
+        tmax = rng.choice([-1.0, 0.0, 0.5, 15.0, 40.0, 80.0], 4)
+        args = [v for i in range(4) for v in (d[i, 0], d[i, 1], tmax[i])]
+        got = trace_occluders4(o[0], o[1], *args, clear)
+        for i in range(4):
+            ref = trace_occluders(o[0], o[1], d[i, 0], d[i, 1], tmax[i], clear)
+            assert got[i] == ref, (o, d[i], tmax[i], got[i], ref)
+            n_hit += ref < tmax[i]
+    assert n_hit > 100
