@@ -111,12 +111,12 @@ def bicycle_step(xr, yr, yaw, v, steer, wheelbase, dt):
 
 @njit(cache=True)
 def _project(px, py, pd, n, ox, oy):
-    # (along, lat, tangent cos, tangent sin) of (ox, oy) on the sampled path; along < 0 = behind
+    # (along, lat, tangent cos, tangent sin) of (ox, oy) on the sampled path; along < 0 = behind.
+    # The first segment at the least squared distance decides; the scan keeps its choice
+    # with selects rather than branches (unpredictable), the outputs are computed once.
     best = math.inf
-    along = -1.0
-    lat = 0.0
-    tc = 1.0
-    ts = 0.0
+    kb = -1
+    tb = 0.0
     for k in range(n - 1):
         ax = px[k]
         ay = py[k]
@@ -126,25 +126,27 @@ def _project(px, py, pd, n, ox, oy):
         if ll < 1e-12:
             continue
         t = ((ox - ax) * bx + (oy - ay) * by) / ll
-        if t < 0.0 and k > 0:
-            t = 0.0
-        if t > 1.0 and k < n - 2:
-            t = 1.0
+        t = 0.0 if (t < 0.0 and k > 0) else t
+        t = 1.0 if (t > 1.0 and k < n - 2) else t
         qx = ax + t * bx
         qy = ay + t * by
         d = (ox - qx) ** 2 + (oy - qy) ** 2
-        if d < best:
-            best = d
-            seg = math.sqrt(ll)
-            ux = bx / seg
-            uy = by / seg
-            along = pd[k] + t * (pd[k + 1] - pd[k])
-            lat = ux * (oy - ay) - uy * (ox - ax)
-            tc = ux
-            ts = uy
-    if best == math.inf:
+        better = d < best
+        best = d if better else best
+        kb = k if better else kb
+        tb = t if better else tb
+    if kb < 0:
         return -1.0, 0.0, 1.0, 0.0
-    return along, lat, tc, ts
+    ax = px[kb]
+    ay = py[kb]
+    bx = px[kb + 1] - ax
+    by = py[kb + 1] - ay
+    seg = math.sqrt(bx * bx + by * by)
+    ux = bx / seg
+    uy = by / seg
+    along = pd[kb] + tb * (pd[kb + 1] - pd[kb])
+    lat = ux * (oy - ay) - uy * (ox - ax)
+    return along, lat, ux, uy
 
 
 @njit(cache=True)
@@ -190,12 +192,13 @@ def _collect(
     c_en,
     c_v,
     c_src,
+    near,
 ):
     """Fill candidate buffers with every obstacle ahead on the path whose |lat| - extent < lat_keep.
 
     Returns the number of candidates. ``reach``: pre-filter margin [m] around the
     bounding box of the path samples. ``c_src`` gets the vehicle index of a
-    vehicle candidate, -1 for any other.
+    vehicle candidate, -1 for any other. ``near``: int64 [>= max(Mv, Mc, Mb, Md)] scratch.
     "Ahead" means a centre ahead of the ego's (along > 0); with ``alongside`` an
     obstacle whose far end is still ahead (along + extent > 0) counts too.
     """
@@ -213,13 +216,19 @@ def _collect(
     x_hi += reach
     y_lo -= reach
     y_hi += reach
+    # each kind: the obstacles inside the box, listed without a branch per obstacle
+    nq = 0
     for j in range(veh_pos.shape[1]):
-        if not veh_active[e, j] or (ego_cls == CLASS_VEHICLE and j == ego_idx):
-            continue
         ox = veh_pos[e, j, 0]
         oy = veh_pos[e, j, 1]
-        if ox < x_lo or ox > x_hi or oy < y_lo or oy > y_hi:
-            continue
+        out = (not veh_active[e, j]) | ((ego_cls == CLASS_VEHICLE) & (j == ego_idx))
+        out = out | (ox < x_lo) | (ox > x_hi) | (oy < y_lo) | (oy > y_hi)
+        near[nq] = j
+        nq += 0 if out else 1
+    for q in range(nq):
+        j = near[q]
+        ox = veh_pos[e, j, 0]
+        oy = veh_pos[e, j, 1]
         along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
         if along <= -8.0:
             continue
@@ -235,13 +244,18 @@ def _collect(
         c_v[m] = veh_speed[e, j] * (oc * tc + os_ * ts)
         c_src[m] = j
         m += 1
+    nq = 0
     for j in range(cyc_pos.shape[1]):
-        if not cyc_active[e, j] or (ego_cls == CLASS_CYCLIST and j == ego_idx):
-            continue
         ox = cyc_pos[e, j, 0]
         oy = cyc_pos[e, j, 1]
-        if ox < x_lo or ox > x_hi or oy < y_lo or oy > y_hi:
-            continue
+        out = (not cyc_active[e, j]) | ((ego_cls == CLASS_CYCLIST) & (j == ego_idx))
+        out = out | (ox < x_lo) | (ox > x_hi) | (oy < y_lo) | (oy > y_hi)
+        near[nq] = j
+        nq += 0 if out else 1
+    for q in range(nq):
+        j = near[q]
+        ox = cyc_pos[e, j, 0]
+        oy = cyc_pos[e, j, 1]
         along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
         r = cyc_radius[e, j]
         if along <= (-r if alongside else 0.0) or abs(lat) - r >= lat_keep:
@@ -253,14 +267,18 @@ def _collect(
         c_v[m] = cyc_speed[e, j] * (math.cos(cyc_yaw[e, j]) * tc + math.sin(cyc_yaw[e, j]) * ts)
         c_src[m] = -1
         m += 1
+    nq = 0
     for j in range(boxes.shape[1]):
-        hl = boxes[e, j, 3]
-        if hl <= 0.0:
-            continue
         ox = boxes[e, j, 0]
         oy = boxes[e, j, 1]
-        if ox < x_lo or ox > x_hi or oy < y_lo or oy > y_hi:
-            continue
+        out = (boxes[e, j, 3] <= 0.0) | (ox < x_lo) | (ox > x_hi) | (oy < y_lo) | (oy > y_hi)
+        near[nq] = j
+        nq += 0 if out else 1
+    for q in range(nq):
+        j = near[q]
+        hl = boxes[e, j, 3]
+        ox = boxes[e, j, 0]
+        oy = boxes[e, j, 1]
         along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
         if along <= -8.0:
             continue
@@ -276,14 +294,18 @@ def _collect(
         c_v[m] = box_vel[e, j, 0] * tc + box_vel[e, j, 1] * ts
         c_src[m] = -1
         m += 1
+    nd = 0
     for j in range(discs.shape[1]):
-        r = discs[e, j, 2]
-        if r <= 0.0:
-            continue
         ox = discs[e, j, 0]
         oy = discs[e, j, 1]
-        if ox < x_lo or ox > x_hi or oy < y_lo or oy > y_hi:
-            continue
+        out = (discs[e, j, 2] <= 0.0) | (ox < x_lo) | (ox > x_hi) | (oy < y_lo) | (oy > y_hi)
+        near[nd] = j
+        nd += 0 if out else 1
+    for q in range(nd):
+        j = near[q]
+        r = discs[e, j, 2]
+        ox = discs[e, j, 0]
+        oy = discs[e, j, 1]
         along, lat, tc, ts = _project(px, py, pd, n, ox, oy)
         if along <= (-r if alongside else 0.0) or abs(lat) - r >= lat_keep:
             continue
@@ -370,6 +392,7 @@ def traffic_step(
     path_all = np.empty((n_env, 3, kmax))
     cand_all = np.empty((n_env, 5, n_obs))
     src_all = np.empty((n_env, n_obs), np.int64)
+    near_all = np.empty((n_env, max(mv, mc, boxes.shape[1], discs.shape[1])), np.int64)
     # vehicle-vehicle blocking of an env: along / gap / leader speed, NaN = not blocking
     blk_all = np.empty((n_env, 3, mv, mv))
     dec_all = np.zeros((n_env, 6, max(mv, mc)))
@@ -491,6 +514,7 @@ def traffic_step(
                 c_en,
                 c_v,
                 c_src,
+                near_all[e],
             )
             v0 = veh_vdes[e, i]
             acc = idm_accel(v, v0, math.inf, 0.0, a_v, b_v, 0.0, 0.0, vp[V_DELTA])
@@ -623,6 +647,7 @@ def traffic_step(
                 c_en,
                 c_v,
                 c_src,
+                near_all[e],
             )
             # side-step: the nearest slow obstacle blocking the riding line
             v0 = cyc_vdes[e, i]
