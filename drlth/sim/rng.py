@@ -8,6 +8,8 @@ number of environments in the batch.
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 from numba import njit
 
@@ -43,3 +45,24 @@ def hash4(seed: np.uint64, a: np.int64, b: np.int64, c: np.int64) -> np.uint64:
 def uniform(seed: np.uint64, a: np.int64, b: np.int64, c: np.int64) -> float:
     """A float in [0, 1) determined by (seed, a, b, c)."""
     return float(hash4(seed, a, b, c) >> _S11) * _INV53
+
+
+class WeightedDraw:
+    """``rng.choice(len(weights), p=weights)`` of a NumPy Generator, bit for bit, but cheaper.
+
+    NumPy's ``choice`` validates ``p`` and builds the normalised cumulative sum on every
+    call, then draws one ``rng.random()`` and takes the first cumulative value above it
+    (``searchsorted(..., side="right")``). This does the same with the cumulative sum
+    built once: the same index and the same generator state after the draw
+    (tests/sim/traffic/test_traffic_weighted_draw.py checks it against ``choice``).
+
+    :param weights: non-negative weights summing to 1 (as ``choice`` requires).
+    """
+
+    def __init__(self, weights: np.ndarray) -> None:
+        cdf = np.asarray(weights, np.float64).cumsum()
+        cdf /= cdf[-1]
+        self._cdf = cdf.tolist()
+
+    def __call__(self, rng: np.random.Generator) -> int:
+        return bisect.bisect_right(self._cdf, rng.random())

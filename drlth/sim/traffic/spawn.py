@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from drlth.errors import SpawnError
+from drlth.sim.rng import WeightedDraw
 from drlth.sim.traffic.lanes import LaneGraph
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
 from drlth.sim.traffic.state import TrafficState
@@ -74,9 +75,10 @@ def _spawn(
     weights = graph.lane_length[lanes].astype(np.float64)
     weights /= weights.sum() if weights.size else 1.0
     out_lane, out_s, out_xy, out_yaw, out_d = [], [], [], [], []
+    draw_lane = WeightedDraw(weights) if n > 0 else None  # rng.choice(lanes.size, p=weights)
     for k in range(n):
         for _ in range(max_attempts):
-            lane = int(lanes[rng.choice(lanes.size, p=weights)])
+            lane = int(lanes[draw_lane(rng)])
             length = float(graph.lane_length[lane])
             s = float(rng.uniform(half_length, length - half_length))
             x, y, yaw, w = graph.pose(lane, s)

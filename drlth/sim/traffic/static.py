@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from drlth.errors import ConfigError, MapError, SpawnError
+from drlth.sim.rng import WeightedDraw
 from drlth.sim.traffic.lanes import LaneGraph
 
 # Surface codes of docs/ARCHITECTURE.md (drlth.maps.Surface)
@@ -195,19 +196,24 @@ def place_static_obstacles(
     placed: list[np.ndarray] = []
     heights: list[float] = []
     count = {"parked car": 0, "barrier": 0}
+    lane_draws: dict[float, tuple[np.ndarray, WeightedDraw | None]] = {}
     for what, length, width, height in kinds:
         count[what] += 1
         hl, hw = 0.5 * length, 0.5 * width
-        lanes = np.flatnonzero(
-            ~graph.lane_in_junction & (graph.lane_length >= length + 2.0 * p.end_margin)
-        )
+        if length not in lane_draws:
+            lanes = np.flatnonzero(
+                ~graph.lane_in_junction & (graph.lane_length >= length + 2.0 * p.end_margin)
+            )
+            w = graph.lane_length[lanes].astype(np.float64)
+            if lanes.size:
+                w /= w.sum()
+            lane_draws[length] = (lanes, WeightedDraw(w) if lanes.size else None)
+        lanes, draw_lane = lane_draws[length]  # draw_lane(rng): rng.choice(lanes.size, p=w)
         total = n_parked if what == "parked car" else n_barriers
         if lanes.size == 0:
             raise SpawnError(f"cannot place {what} {count[what]} of {total}: no lane long enough")
-        w = graph.lane_length[lanes].astype(np.float64)
-        w /= w.sum()
         for _ in range(p.max_attempts):
-            lane = int(lanes[rng.choice(lanes.size, p=w)])
+            lane = int(lanes[draw_lane(rng)])
             lo = p.end_margin + hl
             s = float(rng.uniform(lo, float(graph.lane_length[lane]) - lo))
             x, y, yaw, lw = graph.pose(lane, s)
