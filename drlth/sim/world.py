@@ -316,9 +316,11 @@ class World:
         self.ped_vel[e] = 0.0
         if M == 0:
             return
-        start = route.points[0]
-        pts = route.points
-        normals = np.stack([-np.sin(route.yaw), np.cos(route.yaw)], axis=1)
+        # scalar arithmetic on Python floats (bit for bit the same as on the arrays)
+        s0, s1 = (float(v) for v in route.points[0])
+        pts = route.points.tolist()
+        normals = np.stack([-np.sin(route.yaw), np.cos(route.yaw)], axis=1).tolist()
+        n_pts = len(pts)
         n_route = int(round(sc.ped_on_route_fraction * M))
         placed = np.zeros((M, 3), np.float64)  # x, y, r of the pedestrians placed so far
         statics = np.ascontiguousarray(self.static_box[e, self.static_active[e]])
@@ -327,27 +329,37 @@ class World:
         seg_lo = min(10.0, max(0.0, route.length - DENSITY_SEGMENT_LENGTH_M))
         if sc.density is not None:
             half_lane = 0.5 * float(np.median(self.town.lane_width))
+        clearance = cfg.spawn_clearance_m
+        walkable, ox, oy, res = self.walkable, self.ox, self.oy, self.res
+        standing = np.zeros(M, bool)
+        vpref = np.zeros(M, np.float64)
+        ignore = np.zeros(M, bool)
         for i in range(M):
             r = float(rng.uniform(*cfg.ped_radius))
             for _attempt in range(cfg.max_spawn_attempts):
                 if sc.density is not None:
                     # the sweep's 30 m x 8 m segment, centred on the road centre line
-                    k = int(min(len(pts) - 1, seg_lo + rng.uniform(0, DENSITY_SEGMENT_LENGTH_M)))
+                    k = int(min(n_pts - 1, seg_lo + rng.uniform(0, DENSITY_SEGMENT_LENGTH_M)))
                     lat = half_lane + rng.uniform(-0.5, 0.5) * DENSITY_SEGMENT_WIDTH_M
-                    p = pts[k] + lat * normals[k]
+                    p0 = pts[k][0] + lat * normals[k][0]
+                    p1 = pts[k][1] + lat * normals[k][1]
                 elif i < n_route:
-                    k = int(rng.integers(min(len(pts) - 1, 12), len(pts)))
-                    p = pts[k] + rng.uniform(-6.0, 6.0) * normals[k]
+                    k = int(rng.integers(min(n_pts - 1, 12), n_pts))
+                    u = rng.uniform(-6.0, 6.0)
+                    p0 = pts[k][0] + u * normals[k][0]
+                    p1 = pts[k][1] + u * normals[k][1]
                 else:
-                    k = int(rng.integers(len(pts)))
+                    k = int(rng.integers(n_pts))
                     ang = rng.uniform(0, 2 * np.pi)
-                    p = pts[k] + rng.uniform(3.0, 20.0) * np.array([np.cos(ang), np.sin(ang)])
-                if np.hypot(p[0] - start[0], p[1] - start[1]) < cfg.spawn_clearance_m:
+                    ca, sa = np.cos(ang), np.sin(ang)
+                    u = rng.uniform(3.0, 20.0)
+                    p0 = pts[k][0] + float(u * ca)
+                    p1 = pts[k][1] + float(u * sa)
+                if np.hypot(p0 - s0, p1 - s1) < clearance:
                     continue
                 if not disc_free(
-                    float(p[0]), float(p[1]), r, self.walkable, self.ox, self.oy, self.res,
-                    statics, placed, i, veh_pos, veh_active,
-                ):  # fmt: skip
+                    p0, p1, r, walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active
+                ):
                     continue
                 break
             else:
@@ -355,21 +367,21 @@ class World:
                     f"could not place pedestrian {i + 1} of {M} on {sc.town} after "
                     f"{cfg.max_spawn_attempts} attempts: the crowd does not fit the area"
                 )
-            placed[i] = (p[0], p[1], r)
-            self.ped_pos[e, i] = p
-            self.ped_home[e, i] = p
-            self.ped_radius[e, i] = r
-            standing = rng.random() < sc.ped_standing_fraction
-            self.ped_standing[e, i] = standing
-            self.ped_vpref[e, i] = 0.0 if standing else rng.uniform(*cfg.ped_speed)
-            self.ped_ignore_robot[e, i] = rng.random() < sc.ped_ignore_robot_fraction
-            self.ped_wander[e, i] = (
-                min(sc.ped_wander_radius_m, 4.0)
-                if sc.density is not None
-                else sc.ped_wander_radius_m
-            )
-            self.ped_goal[e, i] = p
-            self.ped_active[e, i] = True
+            placed[i] = (p0, p1, r)
+            standing[i] = rng.random() < sc.ped_standing_fraction
+            vpref[i] = 0.0 if standing[i] else rng.uniform(*cfg.ped_speed)
+            ignore[i] = rng.random() < sc.ped_ignore_robot_fraction
+        self.ped_pos[e, :M] = placed[:, :2]
+        self.ped_home[e, :M] = placed[:, :2]
+        self.ped_radius[e, :M] = placed[:, 2]
+        self.ped_standing[e, :M] = standing
+        self.ped_vpref[e, :M] = vpref
+        self.ped_ignore_robot[e, :M] = ignore
+        self.ped_wander[e, :M] = (
+            min(sc.ped_wander_radius_m, 4.0) if sc.density is not None else sc.ped_wander_radius_m
+        )
+        self.ped_goal[e, :M] = placed[:, :2]
+        self.ped_active[e, :M] = True
         self.ped_goal_count[e] = 0
         # first goals: force a goal draw for everyone
         self.ped_blocked[e] = True
