@@ -337,3 +337,53 @@ def disc_free(
             if math.hypot(veh_pos[k, 0] - px, veh_pos[k, 1] - py) < 3.0 + r:
                 return False
     return True
+
+
+@njit(cache=True)
+def pack_primitives(
+    ped_pos, ped_radius, ped_active, ped_height,
+    cyc_pos, cyc_radius, cyc_active, cyc_height,
+    veh_pos, veh_yaw, veh_length, veh_width, veh_active, veh_height,
+    static_box, static_height, static_active,
+    discs, boxes,
+):  # fmt: skip
+    """The sensor primitives (robot excluded) of every env, written in place.
+
+    ``discs`` [E, Mp + Mc, 4] (x, y, r, h): pedestrians then cyclists; ``boxes``
+    [E, Mv + Ms, 6] (cx, cy, yaw, hl, hw, h): vehicles then static obstacles. An
+    inactive agent gets r = 0 (disc) or hl = hw = 0 (box); an inactive vehicle also
+    h = 0. The same values as ``TrafficState.cyclist_discs`` / ``vehicle_boxes`` and
+    the array code this replaces (World._pack_primitives), in one pass.
+    """
+    E, Mp = ped_active.shape
+    Mc = cyc_active.shape[1]
+    Mv = veh_active.shape[1]
+    Ms = static_active.shape[1]
+    for e in range(E):
+        for i in range(Mp):
+            discs[e, i, 0] = ped_pos[e, i, 0]
+            discs[e, i, 1] = ped_pos[e, i, 1]
+            discs[e, i, 2] = ped_radius[e, i] if ped_active[e, i] else 0.0
+            discs[e, i, 3] = ped_height
+        for i in range(Mc):
+            act = cyc_active[e, i]
+            discs[e, Mp + i, 0] = cyc_pos[e, i, 0]
+            discs[e, Mp + i, 1] = cyc_pos[e, i, 1]
+            discs[e, Mp + i, 2] = cyc_radius[e, i] if act else 0.0
+            discs[e, Mp + i, 3] = cyc_height if act else 0.0
+        for i in range(Mv):
+            act = veh_active[e, i]
+            boxes[e, i, 0] = veh_pos[e, i, 0]
+            boxes[e, i, 1] = veh_pos[e, i, 1]
+            boxes[e, i, 2] = veh_yaw[e, i]
+            boxes[e, i, 3] = 0.5 * veh_length[e, i] if act else 0.0
+            boxes[e, i, 4] = 0.5 * veh_width[e, i] if act else 0.0
+            boxes[e, i, 5] = veh_height if act else 0.0
+        for i in range(Ms):
+            act = static_active[e, i]
+            boxes[e, Mv + i, 0] = static_box[e, i, 0]
+            boxes[e, Mv + i, 1] = static_box[e, i, 1]
+            boxes[e, Mv + i, 2] = static_box[e, i, 2]
+            boxes[e, Mv + i, 3] = static_box[e, i, 3] if act else 0.0
+            boxes[e, Mv + i, 4] = static_box[e, i, 4] if act else 0.0
+            boxes[e, Mv + i, 5] = static_height[e, i]

@@ -26,6 +26,7 @@ from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
 from drlth.sim.kernels import (
     disc_free,
     integrate_pedestrians,
+    pack_primitives,
     preferred_velocities,
     robot_substep,
     update_pedestrian_goals,
@@ -42,7 +43,7 @@ from drlth.sim.sensors.config import Weather
 from drlth.sim.traffic.lanes import LaneGraph
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
 from drlth.sim.traffic.spawn import spawn_cyclists, spawn_vehicles, write_env
-from drlth.sim.traffic.state import TrafficState, step_traffic
+from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, TrafficState, step_traffic
 from drlth.sim.traffic.static import place_static_obstacles
 
 WEATHERS = tuple(w.name.lower() for w in Weather)
@@ -454,20 +455,14 @@ class World:
 
     def _pack_primitives(self) -> None:
         """Fill the sensor discs and boxes (robot excluded) from the state."""
-        Mp = self.ped_pos.shape[1]
         tr = self.traffic
-        d = self.discs
-        d[:, :Mp, 0:2] = self.ped_pos
-        d[:, :Mp, 2] = np.where(self.ped_active, self.ped_radius, 0.0)
-        d[:, :Mp, 3] = self.config.ped_height
-        d[:, Mp:] = tr.cyclist_discs()
-        Mv = tr.veh_pos.shape[1]
-        b = self.boxes
-        b[:, :Mv] = tr.vehicle_boxes()
-        b[:, Mv:, 0:5] = self.static_box
-        b[:, Mv:, 3] = np.where(self.static_active, self.static_box[:, :, 3], 0.0)
-        b[:, Mv:, 4] = np.where(self.static_active, self.static_box[:, :, 4], 0.0)
-        b[:, Mv:, 5] = self.static_height
+        pack_primitives(
+            self.ped_pos, self.ped_radius, self.ped_active, self.config.ped_height,
+            tr.cyc_pos, tr.cyc_radius, tr.cyc_active, CYCLIST_HEIGHT,
+            tr.veh_pos, tr.veh_yaw, tr.veh_length, tr.veh_width, tr.veh_active, VEHICLE_HEIGHT,
+            self.static_box, self.static_height, self.static_active,
+            self.discs, self.boxes,
+        )  # fmt: skip
 
     def step(self, action: np.ndarray) -> StepOutcome:
         """Advance every environment by one control period with commands ``action`` [E, 2].

@@ -19,6 +19,11 @@ from drlth.sim.traffic.kernels import traffic_step
 from drlth.sim.traffic.lanes import LaneGraph
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
 
+VEHICLE_HEIGHT = 1.5
+"""[m] sensor height of a vehicle box"""
+CYCLIST_HEIGHT = 1.7
+"""[m] sensor height of a cyclist disc"""
+
 
 @dataclass(frozen=True)
 class TrafficState:
@@ -75,7 +80,7 @@ class TrafficState:
         """A deep copy."""
         return TrafficState(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 
-    def vehicle_boxes(self, height: float = 1.5) -> np.ndarray:
+    def vehicle_boxes(self, height: float = VEHICLE_HEIGHT) -> np.ndarray:
         """Vehicles as sensor boxes [E, Mv, 6] (cx, cy, yaw, hl, hw, h); inactive: hl = 0."""
         out = np.zeros(self.veh_pos.shape[:2] + (6,), np.float32)
         act = self.veh_active
@@ -91,7 +96,7 @@ class TrafficState:
         v = np.where(self.veh_active, self.veh_speed, 0.0)
         return np.stack([v * np.cos(self.veh_yaw), v * np.sin(self.veh_yaw)], -1).astype(np.float32)
 
-    def cyclist_discs(self, height: float = 1.7) -> np.ndarray:
+    def cyclist_discs(self, height: float = CYCLIST_HEIGHT) -> np.ndarray:
         """Cyclists as sensor discs [E, Mc, 4] (x, y, r, h); inactive: r = 0."""
         out = np.zeros(self.cyc_pos.shape[:2] + (4,), np.float32)
         act = self.cyc_active
