@@ -780,6 +780,11 @@ def traffic_step(
                     continue
                 b0, b1, b2 = boxes[e, jb, 0], boxes[e, jb, 1], boxes[e, jb, 2]
                 b3, b4 = boxes[e, jb, 3], boxes[e, jb, 4]
+                # culling: a box farther than r + hl + hw (+ 1 m) along an axis cannot
+                # overlap the disc (dn > 0: the same outcome, no trigonometry)
+                reach = rc + b3 + b4 + 1.0
+                if abs(nx - b0) > reach or abs(ny - b1) > reach:
+                    continue
                 dn = disc_box_distance(nx, ny, rc, b0, b1, b2, b3, b4)
                 if dn < 0.0:
                     do = disc_box_distance(
