@@ -364,17 +364,18 @@ def _bbox(qx, qy, ex, ey, hgt, cam_h, cp, sp, focal, ww, hh):
 
 
 @njit(cache=True)
-def fpv_weather(out, pix, p_miss, flip, seed, step):
+def fpv_weather(out, pix, p_miss, any_miss, flip, seed, step):
     """Camera perception errors: distance-dependent misses, then label flips.
 
     :param pix: int32 [N] valid pixels (the only ones that can be 1).
     :param p_miss: float64 [H*W] miss probability of each pixel for this weather
         (precomputed from its ground distance, see ``config.camera_miss_probability``).
+    :param any_miss: whether any ``p_miss`` is > 0 (if not, no pixel can miss).
     """
     hh, ww = out.shape
     key = stream_key(seed, step, STREAM_CAM_MISS)
     flat = out.reshape(out.size)
-    for q in range(pix.shape[0]):
+    for q in range(pix.shape[0] if any_miss else 0):
         p = pix[q]
         pm = p_miss[p]
         if pm > 0.0 and flat[p] == 1 and draw(key, p) < pm:

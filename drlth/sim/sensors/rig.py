@@ -46,6 +46,7 @@ def observe_batch(
     step,
     wtab,
     p_miss,
+    miss_any,
     dir_c,
     dir_s,
     lidar_range,
@@ -87,7 +88,8 @@ def observe_batch(
     :param pose: float64 [E, 3]; discs float32 [E, Md, 4]; boxes float32 [E, Mb, 6].
     :param weather: int64 [E] weather codes; seed uint64 [E]; step int64 [E].
     :param wtab: float64 [4, N_WEATHER_PARAMS] from ``weather_table``.
-    :param p_miss: float64 [4, H*W] camera miss probability per weather and pixel.
+    :param p_miss: float64 [4, H*W] camera miss probability per weather and pixel;
+        miss_any: bool [4] whether any is > 0.
     :param cam: float64 [6] camera_x, camera_y, camera_height, camera_range, focal, pitch.
     :param vis: float32 [E, R] scratch; occ: float64 [E, K] scratch; cells: int32 [E, 2, N]
         scratch (N >= the inner BEV cells and the valid FPV pixels).
@@ -118,7 +120,7 @@ def observe_batch(
             tdx, tdy, tdz, ttg, tpix, tpgx, tpgy, tps, tpray, ray_c, ray_s, code, clear,
             ox, oy, res, occ[e], cells[e], fpv[e],
         )  # fmt: skip
-        fpv_weather(fpv[e], tpix, p_miss[w], wtab[w, P_CAM_FLIP], sd, st)
+        fpv_weather(fpv[e], tpix, p_miss[w], miss_any[w], wtab[w, P_CAM_FLIP], sd, st)
 
 
 class SensorRig:
@@ -175,6 +177,7 @@ class SensorRig:
             )
             * t.valid
         )  # float64 [4, H*W]
+        self._miss_any = np.ascontiguousarray((self.camera_miss > 0.0).any(axis=1))
         self._vis = np.zeros((0, c.beams), np.float32)
         self._occ = np.zeros((0, c.camera_occluder_rays), np.float64)
         self._n_cells = max(len(self.bev_tables.inner), len(t.pix), 1)
@@ -269,6 +272,7 @@ class SensorRig:
         t = self.cam_tables
         observe_batch(
             pose, discs, boxes, weather, seed, step, self.weather_table, self.camera_miss,
+            self._miss_any,
             self.dir_c, self.dir_s, float(c.lidar_range),
             b.x, b.y, b.inner, b.inner_x, b.inner_y, b.inner_dist, b.inner_beam, c.bev_size,
             float(c.bev_cell), self._cam, t.dx, t.dy, t.dz, t.tg, t.pix, t.pix_gx, t.pix_gy,
