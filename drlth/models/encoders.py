@@ -18,9 +18,10 @@ non-negative and mostly large, and the TG-GAT edge threshold cos > 0.8 (Eq. 11) 
 connect almost every pair.
 
 The convolutions run in the channels-last (NHWC) memory layout: oneDNN's kernels for these
-few-channel layers are faster on it (about 1.1x for a training minibatch and 1.7x for one
-frame on the 2-core machine of docs/TRAINING.md). The layout changes how values are stored,
-not what they are; checkpoints store plain contiguous tensors.
+few-channel layers are faster on it (forward + backward of a 256-sample training minibatch,
+one thread, same process: 214 -> 190 ms in float32, 155 -> 124 ms with bfloat16 encoders;
+acting latency is unchanged). The layout changes how values are stored, not what they are;
+checkpoints store plain contiguous tensors.
 
 Precision: by default everything runs in float32. :func:`set_encoder_precision` switches the
 encoders of a network to bfloat16 autocast (convolutions and the final linear layer in
