@@ -18,7 +18,9 @@ import numpy as np
 def add_arguments(parser) -> None:
     """Options of ``drlth bench train``."""
     parser.add_argument("--env", default="DRLTH/Town02-Task2-v0", help="env id")
-    parser.add_argument("--num-envs", type=int, default=4)
+    parser.add_argument(
+        "--num-envs", type=int, default=8, help="envs stepped together (the shipped recipe's 8)"
+    )
     parser.add_argument("--n-steps", type=int, default=128, help="rollout length per env")
     parser.add_argument("--updates", type=int, default=2, help="timed updates")
     parser.add_argument("--epochs", type=int, default=4)
