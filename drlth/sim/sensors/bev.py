@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from drlth.sim.sensors.noise import draw, stream_key
+from drlth.sim.sensors.raster import mark_free_ground
 
 STREAM_BEV_FLIP = 6
 
@@ -76,12 +77,6 @@ def bev_tables(size: int, cell: float, beams: int, max_range: float) -> BevTable
     )
 
 
-@njit(cache=True, inline="always")
-def _cell_index(f):
-    """int32 of a floored coordinate, clamped to [-1, 2e9]: the bounds test stays exact."""
-    return np.int32(min(max(f, -1.0), 2e9))
-
-
 @njit(cache=True)
 def bev_render(
     x, y, yaw, discs, boxes, vis, bx, by, inner, ix, iy, idist, ibeam, size, cell, code, ox, oy,
@@ -98,27 +93,12 @@ def bev_render(
     :param cells: int32 [2, >= N] scratch: map column and row of each inner cell.
     :param out: uint8 [S, S].
     """
-    ny, nx = code.shape
     c = math.cos(yaw)
     s = math.sin(yaw)
     inv = 1.0 / res
-    n = inner.shape[0]
-    cols = cells[0]
-    rows = cells[1]
-    # map cell of every inner cell: a branch-free pass over contiguous tables (SIMD)
-    for q in range(n):
-        wx = x + c * ix[q] - s * iy[q]
-        wy = y + s * ix[q] + c * iy[q]
-        cols[q] = _cell_index(math.floor((wx - ox) * inv))
-        rows[q] = _cell_index(math.floor((wy - oy) * inv))
     out[:] = 0
     flat = out.reshape(out.size)  # a view: cell p is flat[p] (no integer division per cell)
-    for q in range(n):
-        if idist[q] < vis[ibeam[q]]:
-            col = cols[q]
-            row = rows[q]
-            if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
-                flat[inner[q]] = 1
+    mark_free_ground(x, y, c, s, ix, iy, idist, ibeam, inner, vis, code, ox, oy, inv, cells, flat)
     half = size / 2 - 0.5
     invc = 1.0 / cell
     for i in range(discs.shape[0]):

@@ -34,10 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from drlth.sim.sensors.bev import _cell_index
 from drlth.sim.sensors.lidar import slab_2d
 from drlth.sim.sensors.noise import draw, stream_key
-from drlth.sim.sensors.raster import trace_occluders, trace_occluders4
+from drlth.sim.sensors.raster import mark_free_ground, trace_occluders, trace_occluders4
 
 STREAM_CAM_MISS = 1
 STREAM_CAM_FLIP = 2
@@ -183,7 +182,6 @@ def fpv_render(
     :param out: uint8 [H, W].
     """
     hh, ww = out.shape
-    ny, nx = code.shape
     c = math.cos(yaw)
     s = math.sin(yaw)
     inv = 1.0 / res
@@ -212,24 +210,9 @@ def fpv_render(
         wdx = c * ray_c[k] - s * ray_s[k]
         wdy = s * ray_c[k] + c * ray_s[k]
         occ[k] = trace_occluders(gx0, gy0, wdx, wdy, tmax, clear) * res
-    n = pix.shape[0]
-    cols = cells[0]
-    rows = cells[1]
-    # map cell of every valid pixel's ground point: a branch-free pass over contiguous
-    # tables (SIMD)
-    for q in range(n):
-        wx = x + c * pgx[q] - s * pgy[q]
-        wy = y + s * pgx[q] + c * pgy[q]
-        cols[q] = _cell_index(math.floor((wx - ox) * inv))
-        rows[q] = _cell_index(math.floor((wy - oy) * inv))
     out[:] = 0
     flat = out.reshape(out.size)  # a view: pixel p is flat[p] (no integer division per pixel)
-    for q in range(n):
-        if ps[q] < occ[pray[q]]:
-            col = cols[q]
-            row = rows[q]
-            if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
-                flat[pix[q]] = 1
+    mark_free_ground(x, y, c, s, pgx, pgy, ps, pray, pix, occ, code, ox, oy, inv, cells, flat)
     cp = math.cos(pitch)
     sp = math.sin(pitch)
     for i in range(discs.shape[0]):

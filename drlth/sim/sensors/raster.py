@@ -230,3 +230,38 @@ def trace_occluders4(px, py, dx0, dy0, m0, dx1, dy1, m1, dx2, dy2, m2, dx3, dy3,
         if not d3:
             t3, x3, y3, d3 = _trace_step(px, py, dx3, dy3, m3, clear, t3, x3, y3)
     return t0, t1, t2, t3
+
+
+@njit(cache=True, inline="always")
+def cell_index(f):
+    """int32 of a floored coordinate, clamped to [-1, 2e9]: the bounds test stays exact."""
+    return np.int32(min(max(f, -1.0), 2e9))
+
+
+@njit(cache=True)
+def mark_free_ground(x, y, c, s, px, py, dist, ray, index, reach, code, ox, oy, inv, cells,
+                     flat):  # fmt: skip
+    """Mark the seen points that lie on free drivable ground: ``flat[index[q]] = 1``.
+
+    Point q (robot frame ``px[q], py[q]`` [m], pose ``x, y`` and heading cos/sin ``c, s``)
+    counts when it is nearer than the first obstacle on its ray, ``dist[q] < reach[ray[q]]``,
+    and its map cell has code 1 (drivable, not an occluder). Two passes: the map cells of all
+    points over contiguous tables (branch-free, SIMD), then the tests.
+
+    :param inv: 1 / map resolution. :param cells: int32 [2, >= N] scratch.
+    """
+    ny, nx = code.shape
+    n = index.shape[0]
+    cols = cells[0]
+    rows = cells[1]
+    for q in range(n):
+        wx = x + c * px[q] - s * py[q]
+        wy = y + s * px[q] + c * py[q]
+        cols[q] = cell_index(math.floor((wx - ox) * inv))
+        rows[q] = cell_index(math.floor((wy - oy) * inv))
+    for q in range(n):
+        if dist[q] < reach[ray[q]]:
+            col = cols[q]
+            row = rows[q]
+            if 0 <= col < nx and 0 <= row < ny and code[row, col] == 1:
+                flat[index[q]] = 1

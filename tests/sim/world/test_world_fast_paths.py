@@ -101,3 +101,29 @@ def test_box_cells_kernel_equals_the_meshgrid_reference():
         assert got == _box_cells_reference(box, allowed, origin, res)
         outcomes.add(got)
     assert outcomes == {True, False}
+
+
+def test_pack_primitives_kernel_equals_the_array_code():
+    """World._pack_primitives (one Numba pass) against the array code it replaced."""
+    env = make_vec("DRLTH/Town02-Task2-v0", 4, history=1)
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        env.step(rng.uniform([0.0, -1.0], [2.0, 1.0], size=(4, 2)))
+    w = env.core.world
+    w.static_active[1, 0] = False  # an inactive static obstacle too
+    w._pack_primitives()
+    tr, Mp, Mv = w.traffic, w.ped_pos.shape[1], w.traffic.veh_pos.shape[1]
+    discs = np.zeros_like(w.discs)
+    discs[:, :Mp, 0:2] = w.ped_pos
+    discs[:, :Mp, 2] = np.where(w.ped_active, w.ped_radius, 0.0)
+    discs[:, :Mp, 3] = w.config.ped_height
+    discs[:, Mp:] = tr.cyclist_discs()
+    boxes = np.zeros_like(w.boxes)
+    boxes[:, :Mv] = tr.vehicle_boxes()
+    boxes[:, Mv:, 0:5] = w.static_box
+    boxes[:, Mv:, 3] = np.where(w.static_active, w.static_box[:, :, 3], 0.0)
+    boxes[:, Mv:, 4] = np.where(w.static_active, w.static_box[:, :, 4], 0.0)
+    boxes[:, Mv:, 5] = w.static_height
+    np.testing.assert_array_equal(w.discs, discs)
+    np.testing.assert_array_equal(w.boxes, boxes)
