@@ -42,7 +42,8 @@ def _measure(env_id: str, num_envs: int, steps: int, warmup: int, history: int, 
     actions = rng.uniform([0.0, -1.0], [2.0, 1.0], size=(warmup + steps, num_envs, 2))
     core = env.core
     if not sensors:
-        core._sense = lambda: None  # agents only: skip rendering the sensors
+        core.sensors_on = False  # agents only: skip rendering the sensors
+        core._sense = lambda: None
     for t in range(warmup):
         env.step(actions[t])
     setup_s = time.perf_counter() - t0

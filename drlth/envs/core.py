@@ -112,6 +112,8 @@ class EnvCore:
         self._ranges = np.zeros((E, R), np.float32)
         self.rngs: list[np.random.Generator] = [np.random.default_rng(i) for i in range(E)]
         self.episode_return = np.zeros(E, np.float64)
+        self.sensors_on = True
+        """Render the sensors every step (``drlth bench sim --no-sensors`` turns it off)."""
         self.lidar_range = float(self.world.sensor_config.lidar_range)
         self.single_observation_space = self._observation_space()
         self.single_action_space = spaces.Box(
@@ -173,6 +175,10 @@ class EnvCore:
     def _sense(self) -> None:
         self.world.sense(self._fpv_now, self._bev_now, self._ranges)
 
+    def _sense_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Where a step renders the sensors (``None``: not at all, see ``sensors_on``)."""
+        return (self._fpv_now, self._bev_now, self._ranges) if self.sensors_on else None
+
     # ----------------------------------------------------------------- step
 
     def check_action(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -191,8 +197,7 @@ class EnvCore:
         """One control step of every env. Returns (rewards, terminated, truncated, info arrays)."""
         a, was_clipped = self.check_action(actions)
         w = self.world
-        out = w.step(a)
-        self._sense()
+        out = w.step(a, sense_into=self._sense_buffers())
         T = self.config.history
         if T > 1:
             self.fpv[:, :-1] = self.fpv[:, 1:]

@@ -125,6 +125,52 @@ def robot_collision(
     return NO_COLLISION, dmin
 
 
+@njit(cache=True)
+def integrate_env(
+    e: int,
+    ped_pos: np.ndarray,  # [E, Mp, 2] in/out
+    ped_vel: np.ndarray,  # [E, Mp, 2] in/out
+    ped_radius: np.ndarray,  # [E, Mp]
+    ped_active: np.ndarray,  # [E, Mp]
+    blocked: np.ndarray,  # [E, Mp] out: the move was refused this sub-step
+    static_box: np.ndarray,  # [E, Ms, 5]
+    static_active: np.ndarray,  # [E, Ms]
+    walkable: np.ndarray,  # [Y, X] uint8
+    ox: float,
+    oy: float,
+    res: float,
+    dt: float,
+) -> None:
+    """Environment ``e``'s part of :func:`integrate_pedestrians`."""
+    M = ped_active.shape[1]
+    for i in range(M):
+        if not ped_active[e, i]:
+            continue
+        nx = ped_pos[e, i, 0] + ped_vel[e, i, 0] * dt
+        ny = ped_pos[e, i, 1] + ped_vel[e, i, 1] * dt
+        r = ped_radius[e, i]
+        ok = disc_allowed(nx, ny, r, walkable, ox, oy, res)
+        if ok:
+            for j in range(static_box.shape[1]):
+                if static_active[e, j]:
+                    b = static_box[e, j]
+                    # culling: a box farther than r + hl + hw (+ 1 m) along an axis
+                    # cannot overlap the disc (same outcome, no trigonometry)
+                    reach = r + b[3] + b[4] + 1.0
+                    if abs(nx - b[0]) > reach or abs(ny - b[1]) > reach:
+                        continue
+                    if disc_box_distance(nx, ny, r, b[0], b[1], b[2], b[3], b[4]) < 0.0:
+                        ok = False
+                        break
+        if ok:
+            ped_pos[e, i, 0] = nx
+            ped_pos[e, i, 1] = ny
+        else:
+            ped_vel[e, i, 0] = 0.0
+            ped_vel[e, i, 1] = 0.0
+            blocked[e, i] = True
+
+
 @njit(cache=True, parallel=True)
 def integrate_pedestrians(
     ped_pos: np.ndarray,  # [E, Mp, 2] in/out
@@ -146,34 +192,54 @@ def integrate_pedestrians(
     refused: the pedestrian stays and its velocity is zeroed (``blocked`` set),
     so no pedestrian ever ends inside static geometry.
     """
-    E, M = ped_active.shape
-    for e in prange(E):
-        for i in range(M):
-            if not ped_active[e, i]:
-                continue
-            nx = ped_pos[e, i, 0] + ped_vel[e, i, 0] * dt
-            ny = ped_pos[e, i, 1] + ped_vel[e, i, 1] * dt
-            r = ped_radius[e, i]
-            ok = disc_allowed(nx, ny, r, walkable, ox, oy, res)
-            if ok:
-                for j in range(static_box.shape[1]):
-                    if static_active[e, j]:
-                        b = static_box[e, j]
-                        # culling: a box farther than r + hl + hw (+ 1 m) along an axis
-                        # cannot overlap the disc (same outcome, no trigonometry)
-                        reach = r + b[3] + b[4] + 1.0
-                        if abs(nx - b[0]) > reach or abs(ny - b[1]) > reach:
-                            continue
-                        if disc_box_distance(nx, ny, r, b[0], b[1], b[2], b[3], b[4]) < 0.0:
-                            ok = False
-                            break
-            if ok:
-                ped_pos[e, i, 0] = nx
-                ped_pos[e, i, 1] = ny
-            else:
-                ped_vel[e, i, 0] = 0.0
-                ped_vel[e, i, 1] = 0.0
-                blocked[e, i] = True
+    for e in prange(ped_active.shape[0]):
+        integrate_env(
+            e, ped_pos, ped_vel, ped_radius, ped_active, blocked, static_box, static_active,
+            walkable, ox, oy, res, dt,
+        )  # fmt: skip
+
+
+@njit(cache=True)
+def goals_env(
+    e,
+    ped_pos: np.ndarray,  # [E, Mp, 2]
+    ped_goal: np.ndarray,  # [E, Mp, 2] in/out
+    ped_home: np.ndarray,  # [E, Mp, 2]
+    ped_wander: np.ndarray,  # [E, Mp] radius of the goal disc around home [m]
+    ped_active: np.ndarray,
+    ped_standing: np.ndarray,
+    blocked: np.ndarray,  # [E, Mp] a move was refused: pick a new goal
+    goal_count: np.ndarray,  # [E, Mp] int64 in/out, counter for the hash RNG
+    seeds: np.ndarray,  # [E] uint64
+    walkable: np.ndarray,
+    ox: float,
+    oy: float,
+    res: float,
+    reach: float,
+) -> None:
+    """Environment ``e``'s part of :func:`update_pedestrian_goals`."""
+    M = ped_active.shape[1]
+    for i in range(M):
+        if not ped_active[e, i] or ped_standing[e, i]:
+            continue
+        dx = ped_goal[e, i, 0] - ped_pos[e, i, 0]
+        dy = ped_goal[e, i, 1] - ped_pos[e, i, 1]
+        if dx * dx + dy * dy > reach * reach and not blocked[e, i]:
+            continue
+        gx = ped_home[e, i, 0]
+        gy = ped_home[e, i, 1]
+        for _ in range(16):
+            goal_count[e, i] += 1
+            rr = ped_wander[e, i] * math.sqrt(uniform(seeds[e], i, goal_count[e, i], 0))
+            aa = 2.0 * math.pi * uniform(seeds[e], i, goal_count[e, i], 1)
+            cx = ped_home[e, i, 0] + rr * math.cos(aa)
+            cy = ped_home[e, i, 1] + rr * math.sin(aa)
+            if point_allowed(cx, cy, walkable, ox, oy, res):
+                gx = cx
+                gy = cy
+                break
+        ped_goal[e, i, 0] = gx
+        ped_goal[e, i, 1] = gy
 
 
 @njit(cache=True)
@@ -198,29 +264,24 @@ def update_pedestrian_goals(
     New goals are uniform in the disc of radius ``ped_wander`` around the home
     point, on walkable ground (up to 16 tries, else home).
     """
-    E, M = ped_active.shape
-    for e in range(E):
-        for i in range(M):
-            if not ped_active[e, i] or ped_standing[e, i]:
-                continue
-            dx = ped_goal[e, i, 0] - ped_pos[e, i, 0]
-            dy = ped_goal[e, i, 1] - ped_pos[e, i, 1]
-            if dx * dx + dy * dy > reach * reach and not blocked[e, i]:
-                continue
-            gx = ped_home[e, i, 0]
-            gy = ped_home[e, i, 1]
-            for _ in range(16):
-                goal_count[e, i] += 1
-                rr = ped_wander[e, i] * math.sqrt(uniform(seeds[e], i, goal_count[e, i], 0))
-                aa = 2.0 * math.pi * uniform(seeds[e], i, goal_count[e, i], 1)
-                cx = ped_home[e, i, 0] + rr * math.cos(aa)
-                cy = ped_home[e, i, 1] + rr * math.sin(aa)
-                if point_allowed(cx, cy, walkable, ox, oy, res):
-                    gx = cx
-                    gy = cy
-                    break
-            ped_goal[e, i, 0] = gx
-            ped_goal[e, i, 1] = gy
+    for e in range(ped_active.shape[0]):
+        goals_env(
+            e,
+            ped_pos,
+            ped_goal,
+            ped_home,
+            ped_wander,
+            ped_active,
+            ped_standing,
+            blocked,
+            goal_count,
+            seeds,
+            walkable,
+            ox,
+            oy,
+            res,
+            reach,
+        )
 
 
 @njit(cache=True)
@@ -249,6 +310,54 @@ def preferred_velocities(
             speed = ped_vpref[e, i] * min(1.0, d / slow_radius)
             out[e, i, 0] = dx / d * speed
             out[e, i, 1] = dy / d * speed
+
+
+@njit(cache=True)
+def robot_env(
+    e,
+    pose: np.ndarray,  # [E, 3] in/out
+    v: np.ndarray,  # [E]
+    w: np.ndarray,  # [E]
+    dt: float,
+    hl: float,
+    hw: float,
+    ped_pos: np.ndarray,  # [E, Mp, 2]
+    ped_radius: np.ndarray,
+    ped_active: np.ndarray,
+    cyc_pos: np.ndarray,  # [E, Mc, 2]
+    cyc_radius: np.ndarray,
+    cyc_active: np.ndarray,
+    veh_pos: np.ndarray,  # [E, Mv, 2]
+    veh_yaw: np.ndarray,
+    veh_length: np.ndarray,
+    veh_width: np.ndarray,
+    veh_active: np.ndarray,
+    static_box: np.ndarray,  # [E, Ms, 5]
+    static_active: np.ndarray,
+    drivable: np.ndarray,
+    ox: float,
+    oy: float,
+    res: float,
+    collision: np.ndarray,  # [E] int8 in/out: first collision of the control step
+    min_ped: np.ndarray,  # [E] float64 in/out
+) -> None:
+    """Environment ``e``'s part of :func:`robot_substep`."""
+    x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
+    pose[e, 0] = x
+    pose[e, 1] = y
+    pose[e, 2] = wrap_angle(yaw)
+    code, dmin = robot_collision(
+        pose[e], hl, hw,
+        ped_pos[e], ped_radius[e], ped_active[e],
+        cyc_pos[e], cyc_radius[e], cyc_active[e],
+        veh_pos[e], veh_yaw[e], veh_length[e], veh_width[e], veh_active[e],
+        static_box[e], static_active[e],
+        drivable, ox, oy, res,
+    )  # fmt: skip
+    if collision[e] == NO_COLLISION:
+        collision[e] = code
+    if dmin < min_ped[e]:
+        min_ped[e] = dmin
 
 
 @njit(cache=True)
@@ -285,22 +394,34 @@ def robot_substep(
     first collision class; the robot still moves (the env ends the episode).
     """
     for e in range(pose.shape[0]):
-        x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
-        pose[e, 0] = x
-        pose[e, 1] = y
-        pose[e, 2] = wrap_angle(yaw)
-        code, dmin = robot_collision(
-            pose[e], hl, hw,
-            ped_pos[e], ped_radius[e], ped_active[e],
-            cyc_pos[e], cyc_radius[e], cyc_active[e],
-            veh_pos[e], veh_yaw[e], veh_length[e], veh_width[e], veh_active[e],
-            static_box[e], static_active[e],
-            drivable, ox, oy, res,
-        )  # fmt: skip
-        if collision[e] == NO_COLLISION:
-            collision[e] = code
-        if dmin < min_ped[e]:
-            min_ped[e] = dmin
+        robot_env(
+            e,
+            pose,
+            v,
+            w,
+            dt,
+            hl,
+            hw,
+            ped_pos,
+            ped_radius,
+            ped_active,
+            cyc_pos,
+            cyc_radius,
+            cyc_active,
+            veh_pos,
+            veh_yaw,
+            veh_length,
+            veh_width,
+            veh_active,
+            static_box,
+            static_active,
+            drivable,
+            ox,
+            oy,
+            res,
+            collision,
+            min_ped,
+        )
 
 
 @njit(cache=True)
@@ -340,6 +461,49 @@ def disc_free(
 
 
 @njit(cache=True)
+def pack_env(
+    e,
+    ped_pos, ped_radius, ped_active, ped_height,
+    cyc_pos, cyc_radius, cyc_active, cyc_height,
+    veh_pos, veh_yaw, veh_length, veh_width, veh_active, veh_height,
+    static_box, static_height, static_active,
+    discs, boxes,
+):  # fmt: skip
+    """Environment ``e``'s part of :func:`pack_primitives`."""
+    Mp = ped_active.shape[1]
+    Mc = cyc_active.shape[1]
+    Mv = veh_active.shape[1]
+    Ms = static_active.shape[1]
+    for i in range(Mp):
+        discs[e, i, 0] = ped_pos[e, i, 0]
+        discs[e, i, 1] = ped_pos[e, i, 1]
+        discs[e, i, 2] = ped_radius[e, i] if ped_active[e, i] else 0.0
+        discs[e, i, 3] = ped_height
+    for i in range(Mc):
+        act = cyc_active[e, i]
+        discs[e, Mp + i, 0] = cyc_pos[e, i, 0]
+        discs[e, Mp + i, 1] = cyc_pos[e, i, 1]
+        discs[e, Mp + i, 2] = cyc_radius[e, i] if act else 0.0
+        discs[e, Mp + i, 3] = cyc_height if act else 0.0
+    for i in range(Mv):
+        act = veh_active[e, i]
+        boxes[e, i, 0] = veh_pos[e, i, 0]
+        boxes[e, i, 1] = veh_pos[e, i, 1]
+        boxes[e, i, 2] = veh_yaw[e, i]
+        boxes[e, i, 3] = 0.5 * veh_length[e, i] if act else 0.0
+        boxes[e, i, 4] = 0.5 * veh_width[e, i] if act else 0.0
+        boxes[e, i, 5] = veh_height if act else 0.0
+    for i in range(Ms):
+        act = static_active[e, i]
+        boxes[e, Mv + i, 0] = static_box[e, i, 0]
+        boxes[e, Mv + i, 1] = static_box[e, i, 1]
+        boxes[e, Mv + i, 2] = static_box[e, i, 2]
+        boxes[e, Mv + i, 3] = static_box[e, i, 3] if act else 0.0
+        boxes[e, Mv + i, 4] = static_box[e, i, 4] if act else 0.0
+        boxes[e, Mv + i, 5] = static_height[e, i]
+
+
+@njit(cache=True)
 def pack_primitives(
     ped_pos, ped_radius, ped_active, ped_height,
     cyc_pos, cyc_radius, cyc_active, cyc_height,
@@ -355,35 +519,26 @@ def pack_primitives(
     h = 0. The same values as ``TrafficState.cyclist_discs`` / ``vehicle_boxes`` and
     the array code this replaces (World._pack_primitives), in one pass.
     """
-    E, Mp = ped_active.shape
-    Mc = cyc_active.shape[1]
-    Mv = veh_active.shape[1]
-    Ms = static_active.shape[1]
-    for e in range(E):
-        for i in range(Mp):
-            discs[e, i, 0] = ped_pos[e, i, 0]
-            discs[e, i, 1] = ped_pos[e, i, 1]
-            discs[e, i, 2] = ped_radius[e, i] if ped_active[e, i] else 0.0
-            discs[e, i, 3] = ped_height
-        for i in range(Mc):
-            act = cyc_active[e, i]
-            discs[e, Mp + i, 0] = cyc_pos[e, i, 0]
-            discs[e, Mp + i, 1] = cyc_pos[e, i, 1]
-            discs[e, Mp + i, 2] = cyc_radius[e, i] if act else 0.0
-            discs[e, Mp + i, 3] = cyc_height if act else 0.0
-        for i in range(Mv):
-            act = veh_active[e, i]
-            boxes[e, i, 0] = veh_pos[e, i, 0]
-            boxes[e, i, 1] = veh_pos[e, i, 1]
-            boxes[e, i, 2] = veh_yaw[e, i]
-            boxes[e, i, 3] = 0.5 * veh_length[e, i] if act else 0.0
-            boxes[e, i, 4] = 0.5 * veh_width[e, i] if act else 0.0
-            boxes[e, i, 5] = veh_height if act else 0.0
-        for i in range(Ms):
-            act = static_active[e, i]
-            boxes[e, Mv + i, 0] = static_box[e, i, 0]
-            boxes[e, Mv + i, 1] = static_box[e, i, 1]
-            boxes[e, Mv + i, 2] = static_box[e, i, 2]
-            boxes[e, Mv + i, 3] = static_box[e, i, 3] if act else 0.0
-            boxes[e, Mv + i, 4] = static_box[e, i, 4] if act else 0.0
-            boxes[e, Mv + i, 5] = static_height[e, i]
+    for e in range(ped_active.shape[0]):
+        pack_env(
+            e,
+            ped_pos,
+            ped_radius,
+            ped_active,
+            ped_height,
+            cyc_pos,
+            cyc_radius,
+            cyc_active,
+            cyc_height,
+            veh_pos,
+            veh_yaw,
+            veh_length,
+            veh_width,
+            veh_active,
+            veh_height,
+            static_box,
+            static_height,
+            static_active,
+            discs,
+            boxes,
+        )

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from drlth.errors import ConfigError, SpawnError
@@ -25,12 +26,11 @@ from drlth.sim.crowd import build_obstacles, get_crowd_model
 from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
 from drlth.sim.kernels import (
     disc_free,
-    integrate_pedestrians,
     pack_primitives,
     preferred_velocities,
-    robot_substep,
     update_pedestrian_goals,
 )
+from drlth.sim.physics import physics_step
 from drlth.sim.scenario import (
     DENSITY_SEGMENT_LENGTH_M,
     DENSITY_SEGMENT_WIDTH_M,
@@ -43,7 +43,7 @@ from drlth.sim.sensors.config import Weather
 from drlth.sim.traffic.lanes import LaneGraph
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
 from drlth.sim.traffic.spawn import spawn_cyclists, spawn_vehicles, write_env
-from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, TrafficState, step_traffic
+from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, TrafficState
 from drlth.sim.traffic.static import place_static_obstacles
 
 WEATHERS = tuple(w.name.lower() for w in Weather)
@@ -464,10 +464,20 @@ class World:
             self.discs, self.boxes,
         )  # fmt: skip
 
-    def step(self, action: np.ndarray) -> StepOutcome:
+    def _ped_arrays(self) -> tuple[np.ndarray, ...]:
+        return (
+            self.ped_pos, self.ped_vel, self.ped_radius, self.ped_active, self.ped_blocked,
+            self.ped_goal, self.ped_home, self.ped_wander, self.ped_standing,
+            self.ped_goal_count,
+        )  # fmt: skip
+
+    def step(self, action: np.ndarray, sense_into: tuple | None = None) -> StepOutcome:
         """Advance every environment by one control period with commands ``action`` [E, 2].
 
         ``action`` must already be inside the bounds (the env clips and reports).
+        ``sense_into``: optional (fpv, bev, ranges) buffers as for :meth:`sense`, filled
+        with the sensors at the end of the step in the same parallel region (the same
+        output as calling :meth:`sense` after the step).
         """
         cfg = self.config
         E = self.num_envs
@@ -479,58 +489,29 @@ class World:
         self._crowd()
         collision = np.zeros(E, np.int8)
         min_ped = np.full(E, np.inf)
-        hl, hw = 0.5 * cfg.robot_length, 0.5 * cfg.robot_width
         tr = self.traffic
-        rb, rv = self._traffic_boxes[:, :1], self._traffic_box_vel[:, :1]
-        Mp = self.ped_pos.shape[1]
-        Mv = tr.veh_pos.shape[1]
-        self.ped_blocked[:] = False
-        for _ in range(self.n_sub):
-            integrate_pedestrians(
-                self.ped_pos,
-                self.ped_vel,
-                self.ped_radius,
-                self.ped_active,
-                self.ped_blocked,
-                self.static_box,
-                self.static_active,
-                self.walkable,
-                self.ox,
-                self.oy,
-                self.res,
-                self.sub_dt,
-            )
-            self._pack_primitives()
-            rb[:, 0, 0:3] = self.robot_pose
-            rb[:, 0, 3] = hl
-            rb[:, 0, 4] = hw
-            rb[:, 0, 5] = cfg.robot_height
-            rv[:, 0, 0] = v_cmd * np.cos(self.robot_pose[:, 2])
-            rv[:, 0, 1] = v_cmd * np.sin(self.robot_pose[:, 2])
-            self._traffic_boxes[:, 1:] = self.boxes[:, Mv:]
-            step_traffic(
-                self.graph,
-                tr,
-                self.sub_dt,
-                boxes=self._traffic_boxes,
-                discs=self.discs[:, :Mp],
-                box_vel=self._traffic_box_vel,
-                disc_vel=self.ped_vel,
-                vehicle_params=self._vehicle_params,
-                cyclist_params=self._cyclist_params,
-            )
-            robot_substep(
-                self.robot_pose, v_cmd, w_cmd, self.sub_dt, hl, hw,
-                self.ped_pos, self.ped_radius, self.ped_active,
-                tr.cyc_pos, tr.cyc_radius, tr.cyc_active,
-                tr.veh_pos, tr.veh_yaw, tr.veh_length, tr.veh_width, tr.veh_active,
-                self.static_box, self.static_active,
-                self.drivable, self.ox, self.oy, self.res, collision, min_ped,
-            )  # fmt: skip
-        self._update_goals()
-        self._pack_primitives()
+        # the step counter first: the sensors' draws of this step use the new count
         self.steps += 1
         self.time += cfg.control_dt
+        sensor = None
+        if sense_into is not None:
+            fpv, bev, ranges = sense_into
+            sensor = (
+                (self.weather, self.seed, self.steps)
+                + self.sensors.kernel_tables(E)
+                + (fpv, bev, ranges)
+            )
+        physics_step(
+            self.n_sub, self.sub_dt, self.robot_pose, v_cmd, w_cmd,
+            (0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height),
+            self._ped_arrays(), self.config.ped_height, self.seed, 0.5,
+            self.static_box, self.static_height, self.static_active,
+            self.walkable, self.drivable, self.ox, self.oy, self.res,
+            self.graph.arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(), tr.env_seed,
+            VEHICLE_HEIGHT, CYCLIST_HEIGHT, self._vehicle_params, self._cyclist_params,
+            self.discs, self.boxes, self._traffic_boxes, self._traffic_box_vel,
+            collision, min_ped, sensor, numba.get_num_threads(),
+        )  # fmt: skip
         # route progress
         idx = self.subgoal_index
         target = self.subgoals[np.arange(E), idx]

@@ -36,6 +36,82 @@ from drlth.sim.sensors.lidar import beam_directions, lidar_scan, lidar_weather
 from drlth.sim.sensors.raster import chebyshev_clearance, pack_map
 
 
+@njit(cache=True)
+def observe_env(
+    e,
+    pose,
+    discs,
+    boxes,
+    weather,
+    seed,
+    step,
+    wtab,
+    p_miss,
+    miss_any,
+    dir_c,
+    dir_s,
+    lidar_range,
+    bx,
+    by,
+    binner,
+    bix,
+    biy,
+    bidist,
+    bibeam,
+    bev_size,
+    bev_cell,
+    cam,
+    tdx,
+    tdy,
+    tdz,
+    ttg,
+    tpix,
+    tpgx,
+    tpgy,
+    tps,
+    tpray,
+    ray_c,
+    ray_s,
+    code,
+    clear,
+    ox,
+    oy,
+    res,
+    vis,
+    occ,
+    cells,
+    fpv,
+    bev,
+    ranges,
+):
+    """Environment ``e``'s part of :func:`observe_batch` (arguments as there)."""
+    x = pose[e, 0]
+    y = pose[e, 1]
+    yaw = pose[e, 2]
+    w = weather[e]
+    sd = seed[e]
+    st = step[e]
+    lidar_scan(
+        x, y, yaw, discs[e], boxes[e], dir_c, dir_s, lidar_range, clear, ox, oy, res,
+        ranges[e],
+    )  # fmt: skip
+    lidar_weather(
+        ranges[e], vis[e], lidar_range, wtab[w, P_DROPOUT], wtab[w, P_SPURIOUS],
+        wtab[w, P_SPUR_MIN], wtab[w, P_SPUR_MAX], sd, st,
+    )  # fmt: skip
+    bev_render(
+        x, y, yaw, discs[e], boxes[e], vis[e], bx, by, binner, bix, biy, bidist, bibeam,
+        bev_size, bev_cell, code, ox, oy, res, cells[e], bev[e],
+    )  # fmt: skip
+    bev_flip(bev[e], wtab[w, P_BEV_FLIP], sd, st)
+    fpv_render(
+        x, y, yaw, discs[e], boxes[e], cam[0], cam[1], cam[2], cam[3], cam[4], cam[5],
+        tdx, tdy, tdz, ttg, tpix, tpgx, tpgy, tps, tpray, ray_c, ray_s, code, clear,
+        ox, oy, res, occ[e], cells[e], fpv[e],
+    )  # fmt: skip
+    fpv_weather(fpv[e], tpix, p_miss[w], miss_any[w], wtab[w, P_CAM_FLIP], sd, st)
+
+
 @njit(cache=True, parallel=True)
 def observe_batch(
     pose,
@@ -96,31 +172,53 @@ def observe_batch(
     :param fpv: uint8 [E, H, W]; bev: uint8 [E, S, S]; ranges: float32 [E, R] outputs.
     """
     for e in prange(pose.shape[0]):
-        x = pose[e, 0]
-        y = pose[e, 1]
-        yaw = pose[e, 2]
-        w = weather[e]
-        sd = seed[e]
-        st = step[e]
-        lidar_scan(
-            x, y, yaw, discs[e], boxes[e], dir_c, dir_s, lidar_range, clear, ox, oy, res,
-            ranges[e],
-        )  # fmt: skip
-        lidar_weather(
-            ranges[e], vis[e], lidar_range, wtab[w, P_DROPOUT], wtab[w, P_SPURIOUS],
-            wtab[w, P_SPUR_MIN], wtab[w, P_SPUR_MAX], sd, st,
-        )  # fmt: skip
-        bev_render(
-            x, y, yaw, discs[e], boxes[e], vis[e], bx, by, binner, bix, biy, bidist, bibeam,
-            bev_size, bev_cell, code, ox, oy, res, cells[e], bev[e],
-        )  # fmt: skip
-        bev_flip(bev[e], wtab[w, P_BEV_FLIP], sd, st)
-        fpv_render(
-            x, y, yaw, discs[e], boxes[e], cam[0], cam[1], cam[2], cam[3], cam[4], cam[5],
-            tdx, tdy, tdz, ttg, tpix, tpgx, tpgy, tps, tpray, ray_c, ray_s, code, clear,
-            ox, oy, res, occ[e], cells[e], fpv[e],
-        )  # fmt: skip
-        fpv_weather(fpv[e], tpix, p_miss[w], miss_any[w], wtab[w, P_CAM_FLIP], sd, st)
+        observe_env(
+            e,
+            pose,
+            discs,
+            boxes,
+            weather,
+            seed,
+            step,
+            wtab,
+            p_miss,
+            miss_any,
+            dir_c,
+            dir_s,
+            lidar_range,
+            bx,
+            by,
+            binner,
+            bix,
+            biy,
+            bidist,
+            bibeam,
+            bev_size,
+            bev_cell,
+            cam,
+            tdx,
+            tdy,
+            tdz,
+            ttg,
+            tpix,
+            tpgx,
+            tpgy,
+            tps,
+            tpray,
+            ray_c,
+            ray_s,
+            code,
+            clear,
+            ox,
+            oy,
+            res,
+            vis,
+            occ,
+            cells,
+            fpv,
+            bev,
+            ranges,
+        )
 
 
 class SensorRig:
@@ -191,6 +289,28 @@ class SensorRig:
             np.zeros((num_envs, c.bev_size, c.bev_size), np.uint8),
             np.zeros((num_envs, c.beams), np.float32),
         )
+
+    def kernel_tables(self, num_envs: int) -> tuple:
+        """The arguments of :func:`observe_batch` between ``step`` and the outputs (tables,
+        map, scratch for ``num_envs`` envs), in its order. Also used by the fused step
+        (:func:`drlth.sim.physics.physics_step`)."""
+        c = self.config
+        if self._vis.shape[0] < num_envs:
+            self._vis = np.zeros((num_envs, c.beams), np.float32)
+            self._occ = np.zeros((num_envs, c.camera_occluder_rays), np.float64)
+            self._cells = np.zeros((num_envs, 2, self._n_cells), np.int32)
+        b = self.bev_tables
+        t = self.cam_tables
+        e = num_envs
+        return (
+            self.weather_table, self.camera_miss, self._miss_any,
+            self.dir_c, self.dir_s, float(c.lidar_range),
+            b.x, b.y, b.inner, b.inner_x, b.inner_y, b.inner_dist, b.inner_beam, c.bev_size,
+            float(c.bev_cell), self._cam, t.dx, t.dy, t.dz, t.tg, t.pix, t.pix_gx, t.pix_gy,
+            t.pix_s, t.pix_ray, t.ray_c, t.ray_s,
+            self.code, self.clearance, float(self.origin[0]), float(self.origin[1]),
+            self.resolution, self._vis[:e], self._occ[:e], self._cells[:e],
+        )  # fmt: skip
 
     def _check(self, pose, discs, boxes, weather, seed, step):
         pose = np.ascontiguousarray(pose, np.float64)
@@ -264,20 +384,7 @@ class SensorRig:
                     f"out buffer {name} must be a C-contiguous {np.dtype(dt).name} array of "
                     f"shape {shape}, got {a.dtype} {a.shape}"
                 )
-        if self._vis.shape[0] < e:
-            self._vis = np.zeros((e, c.beams), np.float32)
-            self._occ = np.zeros((e, c.camera_occluder_rays), np.float64)
-            self._cells = np.zeros((e, 2, self._n_cells), np.int32)
-        b = self.bev_tables
-        t = self.cam_tables
         observe_batch(
-            pose, discs, boxes, weather, seed, step, self.weather_table, self.camera_miss,
-            self._miss_any,
-            self.dir_c, self.dir_s, float(c.lidar_range),
-            b.x, b.y, b.inner, b.inner_x, b.inner_y, b.inner_dist, b.inner_beam, c.bev_size,
-            float(c.bev_cell), self._cam, t.dx, t.dy, t.dz, t.tg, t.pix, t.pix_gx, t.pix_gy,
-            t.pix_s, t.pix_ray, t.ray_c, t.ray_s,
-            self.code, self.clearance, float(self.origin[0]), float(self.origin[1]),
-            self.resolution, self._vis[:e], self._occ[:e], self._cells[:e], fpv, bev, ranges,
-        )  # fmt: skip
+            pose, discs, boxes, weather, seed, step, *self.kernel_tables(e), fpv, bev, ranges
+        )
         return fpv, bev, ranges

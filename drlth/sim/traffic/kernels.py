@@ -332,6 +332,472 @@ def _advance_lane(lane_length, succ_offsets, succ, seed, cls, agent, lane, s, co
     return lane, max(s, 0.0), count
 
 
+@njit(cache=True)
+def traffic_scratch(n_env, mv, mc, mb, md, vp, cp):
+    """Scratch of :func:`traffic_env` for ``n_env`` envs of ``mv`` vehicles, ``mc`` cyclists,
+    ``mb`` boxes and ``md`` discs: (path, cand, src, near, blk, dec), one row per env."""
+    kv = int(vp[V_LOOKAHEAD] / vp[V_SAMPLE_STEP]) + 2
+    kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
+    kmax = max(kv, kc)
+    n_obs = mv + mc + mb + md
+    path_all = np.empty((n_env, 3, kmax))
+    cand_all = np.empty((n_env, 5, n_obs))
+    src_all = np.empty((n_env, n_obs), np.int64)
+    near_all = np.empty((n_env, max(mv, mc, mb, md)), np.int64)
+    # vehicle-vehicle blocking of an env: along / gap / leader speed, NaN = not blocking
+    blk_all = np.empty((n_env, 3, mv, mv))
+    dec_all = np.zeros((n_env, 6, max(mv, mc)))
+    return path_all, cand_all, src_all, near_all, blk_all, dec_all
+
+
+@njit(cache=True)
+def traffic_env(
+    e,
+    lane_offsets,
+    lane_xy,
+    lane_s,
+    lane_yaw,
+    lane_width,
+    lane_length,
+    succ_offsets,
+    succ,
+    env_seed,
+    dt,
+    veh_lane,
+    veh_s,
+    veh_nchg,
+    veh_pos,
+    veh_yaw,
+    veh_speed,
+    veh_length,
+    veh_width,
+    veh_vdes,
+    veh_active,
+    cyc_lane,
+    cyc_s,
+    cyc_nchg,
+    cyc_d,
+    cyc_pos,
+    cyc_yaw,
+    cyc_speed,
+    cyc_vdes,
+    cyc_radius,
+    cyc_active,
+    boxes,
+    box_vel,
+    discs,
+    disc_vel,
+    vp,
+    cp,
+    path,
+    cand,
+    src,
+    near,
+    blk,
+    dec,
+):
+    """Environment ``e``'s part of :func:`traffic_step` (arguments as there), with its row
+    of :func:`traffic_scratch`. Environments are independent: callers run them in parallel."""
+    mv = veh_pos.shape[1]
+    mc = cyc_pos.shape[1]
+    kv = int(vp[V_LOOKAHEAD] / vp[V_SAMPLE_STEP]) + 2
+    kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
+    a_v = vp[V_ACCEL]
+    b_v = vp[V_DECEL]
+    a_c = cp[C_ACCEL]
+    b_c = cp[C_DECEL]
+    dec[:] = 0.0
+    px = path[0]
+    py = path[1]
+    pd = path[2]
+    c_along = cand[0]
+    c_lat = cand[1]
+    c_et = cand[2]
+    c_en = cand[3]
+    c_v = cand[4]
+    c_src = src
+    blk_along = blk[0]
+    blk_gap = blk[1]
+    blk_v = blk[2]
+    acc_v = dec[0]
+    steer_v = dec[1]
+    gmin_v = dec[2]
+    acc_c = dec[3]
+    dnew_c = dec[4]
+    gmin_c = dec[5]
+    seed = env_seed[e]
+    # ---- decisions, vehicles ----
+    for i in range(mv):
+        if not veh_active[e, i]:
+            continue
+        v = float(veh_speed[e, i])
+        hl = 0.5 * veh_length[e, i]
+        hw = 0.5 * veh_width[e, i]
+        wb = vp[V_WHEELBASE_RATIO] * veh_length[e, i]
+        yaw = float(veh_yaw[e, i])
+        ex = float(veh_pos[e, i, 0])
+        ey = float(veh_pos[e, i, 1])
+        n, dead = sample_path(
+            lane_offsets,
+            lane_xy,
+            lane_s,
+            lane_yaw,
+            lane_width,
+            lane_length,
+            succ_offsets,
+            succ,
+            seed,
+            CLASS_VEHICLE,
+            i,
+            veh_lane[e, i],
+            float(veh_s[e, i]),
+            veh_nchg[e, i],
+            vp[V_SAMPLE_STEP],
+            kv,
+            px,
+            py,
+            pd,
+        )
+        # pure pursuit towards the path point l_d ahead of the rear axle
+        ld = max(vp[V_PURSUIT_MIN], vp[V_PURSUIT_GAIN] * v)
+        target = max(ld - 0.5 * wb, 0.5)
+        tx = px[n - 1]
+        ty = py[n - 1]
+        for k in range(n - 1):
+            if pd[k + 1] >= target:
+                seg = pd[k + 1] - pd[k]
+                t = (target - pd[k]) / seg if seg > 1e-9 else 1.0
+                tx = px[k] + t * (px[k + 1] - px[k])
+                ty = py[k] + t * (py[k + 1] - py[k])
+                break
+        cy_ = math.cos(yaw)
+        sy_ = math.sin(yaw)
+        rx = ex - 0.5 * wb * cy_
+        ry = ey - 0.5 * wb * sy_
+        dx = tx - rx
+        dy = ty - ry
+        dist = math.sqrt(dx * dx + dy * dy)
+        steer = 0.0
+        if dist > 1e-3:
+            alpha = math.atan2(dy, dx) - yaw
+            steer = math.atan2(2.0 * wb * math.sin(alpha), dist)
+        ms = vp[V_MAX_STEER]
+        steer_v[i] = min(max(steer, -ms), ms)
+        # IDM behind the most constraining obstacle in the corridor
+        m = _collect(
+            e,
+            CLASS_VEHICLE,
+            i,
+            ex,
+            ey,
+            hw + vp[V_CORRIDOR_MARGIN] + 3.5,
+            hw + vp[V_CORRIDOR_MARGIN],
+            False,
+            px,
+            py,
+            pd,
+            n,
+            veh_pos,
+            veh_yaw,
+            veh_speed,
+            veh_length,
+            veh_width,
+            veh_active,
+            cyc_pos,
+            cyc_yaw,
+            cyc_speed,
+            cyc_radius,
+            cyc_active,
+            boxes,
+            box_vel,
+            discs,
+            disc_vel,
+            c_along,
+            c_lat,
+            c_et,
+            c_en,
+            c_v,
+            c_src,
+            near,
+        )
+        v0 = veh_vdes[e, i]
+        acc = idm_accel(v, v0, math.inf, 0.0, a_v, b_v, 0.0, 0.0, vp[V_DELTA])
+        gmin = math.inf
+        if math.isfinite(dead):
+            gmin = dead - hl
+            acc = min(
+                acc,
+                idm_accel(v, v0, gmin, 0.0, a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]),
+            )
+        for j in range(mv):
+            blk_along[i, j] = math.nan
+        for k in range(m):
+            g = c_along[k] - c_et[k] - hl
+            if c_src[k] >= 0:  # a vehicle: decided below, once all pairs are known
+                blk_along[i, c_src[k]] = c_along[k]
+                blk_gap[i, c_src[k]] = g
+                blk_v[i, c_src[k]] = c_v[k]
+                continue
+            acc = min(
+                acc,
+                idm_accel(v, v0, g, c_v[k], a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]),
+            )
+            gmin = min(gmin, g)
+        acc_v[i] = acc
+        gmin_v[i] = gmin
+    # vehicles behind vehicles. Two that block each other (a merge, a crossing)
+    # would wait forever: the one that sees the other nearer along its path
+    # (it is ahead) ignores it, the other yields (ties: lower index goes).
+    for i in range(mv):
+        if not veh_active[e, i]:
+            continue
+        v = float(veh_speed[e, i])
+        v0 = veh_vdes[e, i]
+        acc = acc_v[i]
+        for j in range(mv):
+            if math.isnan(blk_along[i, j]):
+                continue
+            if not math.isnan(blk_along[j, i]):
+                aij = blk_along[i, j]
+                aji = blk_along[j, i]
+                if aij < aji or (aij == aji and i < j):
+                    continue
+            acc = min(
+                acc,
+                idm_accel(
+                    v,
+                    v0,
+                    blk_gap[i, j],
+                    blk_v[i, j],
+                    a_v,
+                    b_v,
+                    vp[V_MIN_GAP],
+                    vp[V_HEADWAY],
+                    vp[V_DELTA],
+                ),
+            )
+            gmin_v[i] = min(gmin_v[i], blk_gap[i, j])
+        acc_v[i] = max(acc, -vp[V_MAX_BRAKE])
+    # ---- decisions, cyclists ----
+    for i in range(mc):
+        if not cyc_active[e, i]:
+            continue
+        v = float(cyc_speed[e, i])
+        r = float(cyc_radius[e, i])
+        lane = cyc_lane[e, i]
+        s = float(cyc_s[e, i])
+        d = float(cyc_d[e, i])
+        j = point_index(lane_offsets, lane_s, lane, s)
+        cx, cy, _, w = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
+        n, dead = sample_path(
+            lane_offsets,
+            lane_xy,
+            lane_s,
+            lane_yaw,
+            lane_width,
+            lane_length,
+            succ_offsets,
+            succ,
+            seed,
+            CLASS_CYCLIST,
+            i,
+            lane,
+            s,
+            cyc_nchg[e, i],
+            cp[C_SAMPLE_STEP],
+            kc,
+            px,
+            py,
+            pd,
+        )
+        margin = cp[C_CORRIDOR_MARGIN]
+        d_lim = max(0.5 * w - r - 0.05, 0.0)
+        d_base = min(max(-(0.5 * w - cp[C_EDGE_MARGIN]), -d_lim), d_lim)
+        m = _collect(
+            e,
+            CLASS_CYCLIST,
+            i,
+            cx,
+            cy,
+            0.5 * w + r + margin + 3.5,
+            0.5 * w + r + margin,
+            True,
+            px,
+            py,
+            pd,
+            n,
+            veh_pos,
+            veh_yaw,
+            veh_speed,
+            veh_length,
+            veh_width,
+            veh_active,
+            cyc_pos,
+            cyc_yaw,
+            cyc_speed,
+            cyc_radius,
+            cyc_active,
+            boxes,
+            box_vel,
+            discs,
+            disc_vel,
+            c_along,
+            c_lat,
+            c_et,
+            c_en,
+            c_v,
+            c_src,
+            near,
+        )
+        # side-step: the nearest slow obstacle blocking the riding line
+        v0 = cyc_vdes[e, i]
+        d_t = d_base
+        best = cp[C_AVOID_DISTANCE]
+        kb = -1
+        for k in range(m):
+            g = c_along[k] - c_et[k] - r
+            blocks = abs(c_lat[k] - d_base) < r + c_en[k] + margin
+            if blocks and g < best and c_v[k] < 0.5 * v0:
+                best = g
+                kb = k
+        if kb >= 0:
+            clear = c_en[kb] + r + margin + 0.05
+            d_left = c_lat[kb] + clear
+            d_right = c_lat[kb] - clear
+            ok_l = abs(d_left - d_base) <= cp[C_MAX_SHIFT] and abs(d_left) <= d_lim
+            ok_r = abs(d_right - d_base) <= cp[C_MAX_SHIFT] and abs(d_right) <= d_lim
+            if ok_l and (not ok_r or abs(d_left - d_base) <= abs(d_right - d_base)):
+                d_t = d_left
+            elif ok_r:
+                d_t = d_right
+        step = cp[C_LATERAL_RATE] * dt
+        d1 = d + min(max(d_t - d, -step), step)
+        d1 = min(max(d1, -d_lim), d_lim)
+        for k in range(m):
+            if c_along[k] - c_et[k] - r > 0.0:
+                continue
+            # alongside: never move sideways into it (stay where we are if already close)
+            reach = r + c_en[k] + margin
+            if c_lat[k] <= d:
+                d1 = max(d1, min(d, c_lat[k] + reach))
+            else:
+                d1 = min(d1, max(d, c_lat[k] - reach))
+        lo = min(d, d1)
+        hi = max(d, d1)
+        acc = idm_accel(v, v0, math.inf, 0.0, a_c, b_c, 0.0, 0.0, cp[C_DELTA])
+        gmin = math.inf
+        if math.isfinite(dead):
+            gmin = dead - r
+            acc = min(
+                acc,
+                idm_accel(v, v0, gmin, 0.0, a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]),
+            )
+        for k in range(m):
+            reach = r + c_en[k] + margin
+            g = c_along[k] - c_et[k] - r
+            if g <= 0.0 or c_lat[k] + reach <= lo or c_lat[k] - reach >= hi:
+                continue
+            acc = min(
+                acc,
+                idm_accel(v, v0, g, c_v[k], a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]),
+            )
+            gmin = min(gmin, g)
+        acc_c[i] = max(acc, -cp[C_MAX_BRAKE])
+        dnew_c[i] = d1
+        gmin_c[i] = gmin
+    # ---- motion, vehicles ----
+    for i in range(mv):
+        if not veh_active[e, i]:
+            continue
+        v1 = max(0.0, veh_speed[e, i] + acc_v[i] * dt)
+        if math.isfinite(gmin_v[i]):
+            v1 = min(v1, max(gmin_v[i] - vp[V_HARD_MARGIN], 0.0) / dt)
+        wb = vp[V_WHEELBASE_RATIO] * veh_length[e, i]
+        yaw = float(veh_yaw[e, i])
+        xr = veh_pos[e, i, 0] - 0.5 * wb * math.cos(yaw)
+        yr = veh_pos[e, i, 1] - 0.5 * wb * math.sin(yaw)
+        xr, yr, yaw = bicycle_step(xr, yr, yaw, v1, steer_v[i], wb, dt)
+        x = xr + 0.5 * wb * math.cos(yaw)
+        y = yr + 0.5 * wb * math.sin(yaw)
+        veh_pos[e, i, 0] = x
+        veh_pos[e, i, 1] = y
+        veh_yaw[e, i] = yaw
+        veh_speed[e, i] = v1
+        lane = veh_lane[e, i]
+        cnt = veh_nchg[e, i]
+        s1 = project_on_lane(lane_offsets, lane_xy, lane_s, lane, x, y, veh_s[e, i] + v1 * dt, 3)
+        while s1 > lane_length[lane]:
+            nxt = choose_successor(succ_offsets, succ, seed, CLASS_VEHICLE, i, cnt, lane)
+            if nxt < 0:
+                s1 = lane_length[lane]
+                break
+            s1 -= lane_length[lane]
+            lane = nxt
+            cnt += 1
+            s1 = project_on_lane(lane_offsets, lane_xy, lane_s, lane, x, y, s1, 3)
+        veh_lane[e, i] = lane
+        veh_s[e, i] = max(s1, 0.0)
+        veh_nchg[e, i] = cnt
+    # ---- motion, cyclists ----
+    for i in range(mc):
+        if not cyc_active[e, i]:
+            continue
+        v1 = max(0.0, cyc_speed[e, i] + acc_c[i] * dt)
+        if math.isfinite(gmin_c[i]):
+            v1 = min(v1, max(gmin_c[i] - cp[C_HARD_MARGIN], 0.0) / dt)
+        lane, s1, cnt = _advance_lane(
+            lane_length,
+            succ_offsets,
+            succ,
+            seed,
+            CLASS_CYCLIST,
+            i,
+            cyc_lane[e, i],
+            cyc_s[e, i] + v1 * dt,
+            cyc_nchg[e, i],
+        )
+        d0 = float(cyc_d[e, i])
+        d1 = dnew_c[i]
+        j = point_index(lane_offsets, lane_s, lane, s1)
+        x, y, lyaw, _ = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s1)
+        yaw = lyaw
+        if v1 * dt > 1e-4:
+            yaw = lyaw + math.atan2(d1 - d0, v1 * dt)
+        nx = x - d1 * math.sin(lyaw)
+        ny = y + d1 * math.cos(lyaw)
+        # never ride into a box (parked car, barrier, the robot): a move that ends
+        # inside one, deeper than before, is refused and the cyclist stops
+        rc = float(cyc_radius[e, i])
+        refused = False
+        for jb in range(boxes.shape[1]):
+            if boxes[e, jb, 3] <= 0.0:
+                continue
+            b0, b1, b2 = boxes[e, jb, 0], boxes[e, jb, 1], boxes[e, jb, 2]
+            b3, b4 = boxes[e, jb, 3], boxes[e, jb, 4]
+            # culling: a box farther than r + hl + hw (+ 1 m) along an axis cannot
+            # overlap the disc (dn > 0: the same outcome, no trigonometry)
+            reach = rc + b3 + b4 + 1.0
+            if abs(nx - b0) > reach or abs(ny - b1) > reach:
+                continue
+            dn = disc_box_distance(nx, ny, rc, b0, b1, b2, b3, b4)
+            if dn < 0.0:
+                do = disc_box_distance(cyc_pos[e, i, 0], cyc_pos[e, i, 1], rc, b0, b1, b2, b3, b4)
+                if dn < do:
+                    refused = True
+                    break
+        if refused:
+            cyc_speed[e, i] = 0.0
+            continue
+        cyc_pos[e, i, 0] = nx
+        cyc_pos[e, i, 1] = ny
+        cyc_yaw[e, i] = yaw
+        cyc_speed[e, i] = v1
+        cyc_lane[e, i] = lane
+        cyc_s[e, i] = s1
+        cyc_nchg[e, i] = cnt
+        cyc_d[e, i] = d1
+
+
 @njit(cache=True, parallel=True)
 def traffic_step(
     lane_offsets,
@@ -382,425 +848,52 @@ def traffic_step(
     vectors (``VehicleParams.as_array()`` / ``CyclistParams.as_array()``).
     """
     n_env = veh_pos.shape[0]
-    mv = veh_pos.shape[1]
-    mc = cyc_pos.shape[1]
-    kv = int(vp[V_LOOKAHEAD] / vp[V_SAMPLE_STEP]) + 2
-    kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
-    kmax = max(kv, kc)
-    # Scratch, one row per env (environments are independent: prange over them).
-    n_obs = mv + mc + boxes.shape[1] + discs.shape[1]
-    path_all = np.empty((n_env, 3, kmax))
-    cand_all = np.empty((n_env, 5, n_obs))
-    src_all = np.empty((n_env, n_obs), np.int64)
-    near_all = np.empty((n_env, max(mv, mc, boxes.shape[1], discs.shape[1])), np.int64)
-    # vehicle-vehicle blocking of an env: along / gap / leader speed, NaN = not blocking
-    blk_all = np.empty((n_env, 3, mv, mv))
-    dec_all = np.zeros((n_env, 6, max(mv, mc)))
-
-    a_v = vp[V_ACCEL]
-    b_v = vp[V_DECEL]
-    a_c = cp[C_ACCEL]
-    b_c = cp[C_DECEL]
-
+    path_all, cand_all, src_all, near_all, blk_all, dec_all = traffic_scratch(
+        n_env, veh_pos.shape[1], cyc_pos.shape[1], boxes.shape[1], discs.shape[1], vp, cp
+    )
     for e in prange(n_env):
-        px = path_all[e, 0]
-        py = path_all[e, 1]
-        pd = path_all[e, 2]
-        c_along = cand_all[e, 0]
-        c_lat = cand_all[e, 1]
-        c_et = cand_all[e, 2]
-        c_en = cand_all[e, 3]
-        c_v = cand_all[e, 4]
-        c_src = src_all[e]
-        blk_along = blk_all[e, 0]
-        blk_gap = blk_all[e, 1]
-        blk_v = blk_all[e, 2]
-        acc_v = dec_all[e, 0]
-        steer_v = dec_all[e, 1]
-        gmin_v = dec_all[e, 2]
-        acc_c = dec_all[e, 3]
-        dnew_c = dec_all[e, 4]
-        gmin_c = dec_all[e, 5]
-        seed = env_seed[e]
-        # ---- decisions, vehicles ----
-        for i in range(mv):
-            if not veh_active[e, i]:
-                continue
-            v = float(veh_speed[e, i])
-            hl = 0.5 * veh_length[e, i]
-            hw = 0.5 * veh_width[e, i]
-            wb = vp[V_WHEELBASE_RATIO] * veh_length[e, i]
-            yaw = float(veh_yaw[e, i])
-            ex = float(veh_pos[e, i, 0])
-            ey = float(veh_pos[e, i, 1])
-            n, dead = sample_path(
-                lane_offsets,
-                lane_xy,
-                lane_s,
-                lane_yaw,
-                lane_width,
-                lane_length,
-                succ_offsets,
-                succ,
-                seed,
-                CLASS_VEHICLE,
-                i,
-                veh_lane[e, i],
-                float(veh_s[e, i]),
-                veh_nchg[e, i],
-                vp[V_SAMPLE_STEP],
-                kv,
-                px,
-                py,
-                pd,
-            )
-            # pure pursuit towards the path point l_d ahead of the rear axle
-            ld = max(vp[V_PURSUIT_MIN], vp[V_PURSUIT_GAIN] * v)
-            target = max(ld - 0.5 * wb, 0.5)
-            tx = px[n - 1]
-            ty = py[n - 1]
-            for k in range(n - 1):
-                if pd[k + 1] >= target:
-                    seg = pd[k + 1] - pd[k]
-                    t = (target - pd[k]) / seg if seg > 1e-9 else 1.0
-                    tx = px[k] + t * (px[k + 1] - px[k])
-                    ty = py[k] + t * (py[k + 1] - py[k])
-                    break
-            cy_ = math.cos(yaw)
-            sy_ = math.sin(yaw)
-            rx = ex - 0.5 * wb * cy_
-            ry = ey - 0.5 * wb * sy_
-            dx = tx - rx
-            dy = ty - ry
-            dist = math.sqrt(dx * dx + dy * dy)
-            steer = 0.0
-            if dist > 1e-3:
-                alpha = math.atan2(dy, dx) - yaw
-                steer = math.atan2(2.0 * wb * math.sin(alpha), dist)
-            ms = vp[V_MAX_STEER]
-            steer_v[i] = min(max(steer, -ms), ms)
-            # IDM behind the most constraining obstacle in the corridor
-            m = _collect(
-                e,
-                CLASS_VEHICLE,
-                i,
-                ex,
-                ey,
-                hw + vp[V_CORRIDOR_MARGIN] + 3.5,
-                hw + vp[V_CORRIDOR_MARGIN],
-                False,
-                px,
-                py,
-                pd,
-                n,
-                veh_pos,
-                veh_yaw,
-                veh_speed,
-                veh_length,
-                veh_width,
-                veh_active,
-                cyc_pos,
-                cyc_yaw,
-                cyc_speed,
-                cyc_radius,
-                cyc_active,
-                boxes,
-                box_vel,
-                discs,
-                disc_vel,
-                c_along,
-                c_lat,
-                c_et,
-                c_en,
-                c_v,
-                c_src,
-                near_all[e],
-            )
-            v0 = veh_vdes[e, i]
-            acc = idm_accel(v, v0, math.inf, 0.0, a_v, b_v, 0.0, 0.0, vp[V_DELTA])
-            gmin = math.inf
-            if math.isfinite(dead):
-                gmin = dead - hl
-                acc = min(
-                    acc,
-                    idm_accel(
-                        v, v0, gmin, 0.0, a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]
-                    ),
-                )
-            for j in range(mv):
-                blk_along[i, j] = math.nan
-            for k in range(m):
-                g = c_along[k] - c_et[k] - hl
-                if c_src[k] >= 0:  # a vehicle: decided below, once all pairs are known
-                    blk_along[i, c_src[k]] = c_along[k]
-                    blk_gap[i, c_src[k]] = g
-                    blk_v[i, c_src[k]] = c_v[k]
-                    continue
-                acc = min(
-                    acc,
-                    idm_accel(
-                        v, v0, g, c_v[k], a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]
-                    ),
-                )
-                gmin = min(gmin, g)
-            acc_v[i] = acc
-            gmin_v[i] = gmin
-        # vehicles behind vehicles. Two that block each other (a merge, a crossing)
-        # would wait forever: the one that sees the other nearer along its path
-        # (it is ahead) ignores it, the other yields (ties: lower index goes).
-        for i in range(mv):
-            if not veh_active[e, i]:
-                continue
-            v = float(veh_speed[e, i])
-            v0 = veh_vdes[e, i]
-            acc = acc_v[i]
-            for j in range(mv):
-                if math.isnan(blk_along[i, j]):
-                    continue
-                if not math.isnan(blk_along[j, i]):
-                    aij = blk_along[i, j]
-                    aji = blk_along[j, i]
-                    if aij < aji or (aij == aji and i < j):
-                        continue
-                acc = min(
-                    acc,
-                    idm_accel(
-                        v,
-                        v0,
-                        blk_gap[i, j],
-                        blk_v[i, j],
-                        a_v,
-                        b_v,
-                        vp[V_MIN_GAP],
-                        vp[V_HEADWAY],
-                        vp[V_DELTA],
-                    ),
-                )
-                gmin_v[i] = min(gmin_v[i], blk_gap[i, j])
-            acc_v[i] = max(acc, -vp[V_MAX_BRAKE])
-        # ---- decisions, cyclists ----
-        for i in range(mc):
-            if not cyc_active[e, i]:
-                continue
-            v = float(cyc_speed[e, i])
-            r = float(cyc_radius[e, i])
-            lane = cyc_lane[e, i]
-            s = float(cyc_s[e, i])
-            d = float(cyc_d[e, i])
-            j = point_index(lane_offsets, lane_s, lane, s)
-            cx, cy, _, w = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
-            n, dead = sample_path(
-                lane_offsets,
-                lane_xy,
-                lane_s,
-                lane_yaw,
-                lane_width,
-                lane_length,
-                succ_offsets,
-                succ,
-                seed,
-                CLASS_CYCLIST,
-                i,
-                lane,
-                s,
-                cyc_nchg[e, i],
-                cp[C_SAMPLE_STEP],
-                kc,
-                px,
-                py,
-                pd,
-            )
-            margin = cp[C_CORRIDOR_MARGIN]
-            d_lim = max(0.5 * w - r - 0.05, 0.0)
-            d_base = min(max(-(0.5 * w - cp[C_EDGE_MARGIN]), -d_lim), d_lim)
-            m = _collect(
-                e,
-                CLASS_CYCLIST,
-                i,
-                cx,
-                cy,
-                0.5 * w + r + margin + 3.5,
-                0.5 * w + r + margin,
-                True,
-                px,
-                py,
-                pd,
-                n,
-                veh_pos,
-                veh_yaw,
-                veh_speed,
-                veh_length,
-                veh_width,
-                veh_active,
-                cyc_pos,
-                cyc_yaw,
-                cyc_speed,
-                cyc_radius,
-                cyc_active,
-                boxes,
-                box_vel,
-                discs,
-                disc_vel,
-                c_along,
-                c_lat,
-                c_et,
-                c_en,
-                c_v,
-                c_src,
-                near_all[e],
-            )
-            # side-step: the nearest slow obstacle blocking the riding line
-            v0 = cyc_vdes[e, i]
-            d_t = d_base
-            best = cp[C_AVOID_DISTANCE]
-            kb = -1
-            for k in range(m):
-                g = c_along[k] - c_et[k] - r
-                blocks = abs(c_lat[k] - d_base) < r + c_en[k] + margin
-                if blocks and g < best and c_v[k] < 0.5 * v0:
-                    best = g
-                    kb = k
-            if kb >= 0:
-                clear = c_en[kb] + r + margin + 0.05
-                d_left = c_lat[kb] + clear
-                d_right = c_lat[kb] - clear
-                ok_l = abs(d_left - d_base) <= cp[C_MAX_SHIFT] and abs(d_left) <= d_lim
-                ok_r = abs(d_right - d_base) <= cp[C_MAX_SHIFT] and abs(d_right) <= d_lim
-                if ok_l and (not ok_r or abs(d_left - d_base) <= abs(d_right - d_base)):
-                    d_t = d_left
-                elif ok_r:
-                    d_t = d_right
-            step = cp[C_LATERAL_RATE] * dt
-            d1 = d + min(max(d_t - d, -step), step)
-            d1 = min(max(d1, -d_lim), d_lim)
-            for k in range(m):
-                if c_along[k] - c_et[k] - r > 0.0:
-                    continue
-                # alongside: never move sideways into it (stay where we are if already close)
-                reach = r + c_en[k] + margin
-                if c_lat[k] <= d:
-                    d1 = max(d1, min(d, c_lat[k] + reach))
-                else:
-                    d1 = min(d1, max(d, c_lat[k] - reach))
-            lo = min(d, d1)
-            hi = max(d, d1)
-            acc = idm_accel(v, v0, math.inf, 0.0, a_c, b_c, 0.0, 0.0, cp[C_DELTA])
-            gmin = math.inf
-            if math.isfinite(dead):
-                gmin = dead - r
-                acc = min(
-                    acc,
-                    idm_accel(
-                        v, v0, gmin, 0.0, a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]
-                    ),
-                )
-            for k in range(m):
-                reach = r + c_en[k] + margin
-                g = c_along[k] - c_et[k] - r
-                if g <= 0.0 or c_lat[k] + reach <= lo or c_lat[k] - reach >= hi:
-                    continue
-                acc = min(
-                    acc,
-                    idm_accel(
-                        v, v0, g, c_v[k], a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]
-                    ),
-                )
-                gmin = min(gmin, g)
-            acc_c[i] = max(acc, -cp[C_MAX_BRAKE])
-            dnew_c[i] = d1
-            gmin_c[i] = gmin
-        # ---- motion, vehicles ----
-        for i in range(mv):
-            if not veh_active[e, i]:
-                continue
-            v1 = max(0.0, veh_speed[e, i] + acc_v[i] * dt)
-            if math.isfinite(gmin_v[i]):
-                v1 = min(v1, max(gmin_v[i] - vp[V_HARD_MARGIN], 0.0) / dt)
-            wb = vp[V_WHEELBASE_RATIO] * veh_length[e, i]
-            yaw = float(veh_yaw[e, i])
-            xr = veh_pos[e, i, 0] - 0.5 * wb * math.cos(yaw)
-            yr = veh_pos[e, i, 1] - 0.5 * wb * math.sin(yaw)
-            xr, yr, yaw = bicycle_step(xr, yr, yaw, v1, steer_v[i], wb, dt)
-            x = xr + 0.5 * wb * math.cos(yaw)
-            y = yr + 0.5 * wb * math.sin(yaw)
-            veh_pos[e, i, 0] = x
-            veh_pos[e, i, 1] = y
-            veh_yaw[e, i] = yaw
-            veh_speed[e, i] = v1
-            lane = veh_lane[e, i]
-            cnt = veh_nchg[e, i]
-            s1 = project_on_lane(
-                lane_offsets, lane_xy, lane_s, lane, x, y, veh_s[e, i] + v1 * dt, 3
-            )
-            while s1 > lane_length[lane]:
-                nxt = choose_successor(succ_offsets, succ, seed, CLASS_VEHICLE, i, cnt, lane)
-                if nxt < 0:
-                    s1 = lane_length[lane]
-                    break
-                s1 -= lane_length[lane]
-                lane = nxt
-                cnt += 1
-                s1 = project_on_lane(lane_offsets, lane_xy, lane_s, lane, x, y, s1, 3)
-            veh_lane[e, i] = lane
-            veh_s[e, i] = max(s1, 0.0)
-            veh_nchg[e, i] = cnt
-        # ---- motion, cyclists ----
-        for i in range(mc):
-            if not cyc_active[e, i]:
-                continue
-            v1 = max(0.0, cyc_speed[e, i] + acc_c[i] * dt)
-            if math.isfinite(gmin_c[i]):
-                v1 = min(v1, max(gmin_c[i] - cp[C_HARD_MARGIN], 0.0) / dt)
-            lane, s1, cnt = _advance_lane(
-                lane_length,
-                succ_offsets,
-                succ,
-                seed,
-                CLASS_CYCLIST,
-                i,
-                cyc_lane[e, i],
-                cyc_s[e, i] + v1 * dt,
-                cyc_nchg[e, i],
-            )
-            d0 = float(cyc_d[e, i])
-            d1 = dnew_c[i]
-            j = point_index(lane_offsets, lane_s, lane, s1)
-            x, y, lyaw, _ = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s1)
-            yaw = lyaw
-            if v1 * dt > 1e-4:
-                yaw = lyaw + math.atan2(d1 - d0, v1 * dt)
-            nx = x - d1 * math.sin(lyaw)
-            ny = y + d1 * math.cos(lyaw)
-            # never ride into a box (parked car, barrier, the robot): a move that ends
-            # inside one, deeper than before, is refused and the cyclist stops
-            rc = float(cyc_radius[e, i])
-            refused = False
-            for jb in range(boxes.shape[1]):
-                if boxes[e, jb, 3] <= 0.0:
-                    continue
-                b0, b1, b2 = boxes[e, jb, 0], boxes[e, jb, 1], boxes[e, jb, 2]
-                b3, b4 = boxes[e, jb, 3], boxes[e, jb, 4]
-                # culling: a box farther than r + hl + hw (+ 1 m) along an axis cannot
-                # overlap the disc (dn > 0: the same outcome, no trigonometry)
-                reach = rc + b3 + b4 + 1.0
-                if abs(nx - b0) > reach or abs(ny - b1) > reach:
-                    continue
-                dn = disc_box_distance(nx, ny, rc, b0, b1, b2, b3, b4)
-                if dn < 0.0:
-                    do = disc_box_distance(
-                        cyc_pos[e, i, 0], cyc_pos[e, i, 1], rc, b0, b1, b2, b3, b4
-                    )
-                    if dn < do:
-                        refused = True
-                        break
-            if refused:
-                cyc_speed[e, i] = 0.0
-                continue
-            cyc_pos[e, i, 0] = nx
-            cyc_pos[e, i, 1] = ny
-            cyc_yaw[e, i] = yaw
-            cyc_speed[e, i] = v1
-            cyc_lane[e, i] = lane
-            cyc_s[e, i] = s1
-            cyc_nchg[e, i] = cnt
-            cyc_d[e, i] = d1
+        traffic_env(
+            e,
+            lane_offsets,
+            lane_xy,
+            lane_s,
+            lane_yaw,
+            lane_width,
+            lane_length,
+            succ_offsets,
+            succ,
+            env_seed,
+            dt,
+            veh_lane,
+            veh_s,
+            veh_nchg,
+            veh_pos,
+            veh_yaw,
+            veh_speed,
+            veh_length,
+            veh_width,
+            veh_vdes,
+            veh_active,
+            cyc_lane,
+            cyc_s,
+            cyc_nchg,
+            cyc_d,
+            cyc_pos,
+            cyc_yaw,
+            cyc_speed,
+            cyc_vdes,
+            cyc_radius,
+            cyc_active,
+            boxes,
+            box_vel,
+            discs,
+            disc_vel,
+            vp,
+            cp,
+            path_all[e],
+            cand_all[e],
+            src_all[e],
+            near_all[e],
+            blk_all[e],
+            dec_all[e],
+        )

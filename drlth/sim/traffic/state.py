@@ -80,6 +80,22 @@ class TrafficState:
         """A deep copy."""
         return TrafficState(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 
+    def vehicle_arrays(self) -> tuple[np.ndarray, ...]:
+        """The vehicle arrays in the kernels' order: lane, s, nchg, pos, yaw, speed, length,
+        width, vdes, active."""
+        return (
+            self.veh_lane, self.veh_s, self.veh_nchg, self.veh_pos, self.veh_yaw,
+            self.veh_speed, self.veh_length, self.veh_width, self.veh_vdes, self.veh_active,
+        )  # fmt: skip
+
+    def cyclist_arrays(self) -> tuple[np.ndarray, ...]:
+        """The cyclist arrays in the kernels' order: lane, s, nchg, d, pos, yaw, speed, vdes,
+        radius, active."""
+        return (
+            self.cyc_lane, self.cyc_s, self.cyc_nchg, self.cyc_d, self.cyc_pos, self.cyc_yaw,
+            self.cyc_speed, self.cyc_vdes, self.cyc_radius, self.cyc_active,
+        )  # fmt: skip
+
     def vehicle_boxes(self, height: float = VEHICLE_HEIGHT) -> np.ndarray:
         """Vehicles as sensor boxes [E, Mv, 6] (cx, cy, yaw, hl, hw, h); inactive: hl = 0."""
         out = np.zeros(self.veh_pos.shape[:2] + (6,), np.float32)

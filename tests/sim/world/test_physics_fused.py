@@ -1,0 +1,158 @@
+"""The fused step (drlth.sim.physics.physics_step) equals the stage-by-stage kernels.
+
+The reference is the sequence World.step ran before the stages were fused: per
+sub-step the batched pedestrian integration, the sensor primitives, the traffic
+(through the public ``step_traffic``) and the robot, then the pedestrians' goals and
+the primitives, then ``SensorRig.observe``. Both start from the same mid-episode state
+and must agree bit for bit, for every chunking of the envs over threads.
+"""
+
+import copy
+
+import numpy as np
+import pytest
+
+from drlth.envs import make_vec
+from drlth.sim.kernels import (
+    integrate_pedestrians,
+    robot_substep,
+    update_pedestrian_goals,
+)
+from drlth.sim.physics import physics_step
+from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, step_traffic
+
+STATE = (
+    "robot_pose", "ped_pos", "ped_vel", "ped_goal", "ped_goal_count", "ped_blocked",
+    "discs", "boxes",
+)  # fmt: skip
+
+
+def _reference_step(w, v_cmd, w_cmd):
+    """World.step's physics as separate stages (the code the fused kernel replaced)."""
+    cfg = w.config
+    tr = w.traffic
+    E = w.num_envs
+    hl, hw = 0.5 * cfg.robot_length, 0.5 * cfg.robot_width
+    collision = np.zeros(E, np.int8)
+    min_ped = np.full(E, np.inf)
+    rb, rv = w._traffic_boxes[:, :1], w._traffic_box_vel[:, :1]
+    Mp = w.ped_pos.shape[1]
+    Mv = tr.veh_pos.shape[1]
+    w.ped_blocked[:] = False
+    for _ in range(w.n_sub):
+        integrate_pedestrians(
+            w.ped_pos, w.ped_vel, w.ped_radius, w.ped_active, w.ped_blocked, w.static_box,
+            w.static_active, w.walkable, w.ox, w.oy, w.res, w.sub_dt,
+        )  # fmt: skip
+        w._pack_primitives()
+        rb[:, 0, 0:3] = w.robot_pose
+        rb[:, 0, 3] = hl
+        rb[:, 0, 4] = hw
+        rb[:, 0, 5] = cfg.robot_height
+        rv[:, 0, 0] = v_cmd * np.cos(w.robot_pose[:, 2])
+        rv[:, 0, 1] = v_cmd * np.sin(w.robot_pose[:, 2])
+        w._traffic_boxes[:, 1:] = w.boxes[:, Mv:]
+        step_traffic(
+            w.graph, tr, w.sub_dt, boxes=w._traffic_boxes, discs=w.discs[:, :Mp],
+            box_vel=w._traffic_box_vel, disc_vel=w.ped_vel,
+            vehicle_params=w._vehicle_params, cyclist_params=w._cyclist_params,
+        )  # fmt: skip
+        robot_substep(
+            w.robot_pose, v_cmd, w_cmd, w.sub_dt, hl, hw,
+            w.ped_pos, w.ped_radius, w.ped_active, tr.cyc_pos, tr.cyc_radius, tr.cyc_active,
+            tr.veh_pos, tr.veh_yaw, tr.veh_length, tr.veh_width, tr.veh_active,
+            w.static_box, w.static_active, w.drivable, w.ox, w.oy, w.res, collision, min_ped,
+        )  # fmt: skip
+    update_pedestrian_goals(
+        w.ped_pos, w.ped_goal, w.ped_home, w.ped_wander, w.ped_active, w.ped_standing,
+        w.ped_blocked, w.ped_goal_count, w.seed, w.walkable, w.ox, w.oy, w.res, 0.5,
+    )  # fmt: skip
+    w._pack_primitives()
+    w.steps += 1
+    out = w.sensors.allocate(E)
+    w.sense(*out)
+    return collision, min_ped, out
+
+
+def _fused_step(w, v_cmd, w_cmd, n_threads):
+    cfg = w.config
+    tr = w.traffic
+    E = w.num_envs
+    collision = np.zeros(E, np.int8)
+    min_ped = np.full(E, np.inf)
+    w.steps += 1
+    out = w.sensors.allocate(E)
+    sensor = (w.weather, w.seed, w.steps) + w.sensors.kernel_tables(E) + out
+    physics_step(
+        w.n_sub, w.sub_dt, w.robot_pose, v_cmd, w_cmd,
+        (0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height),
+        w._ped_arrays(), cfg.ped_height, w.seed, 0.5,
+        w.static_box, w.static_height, w.static_active,
+        w.walkable, w.drivable, w.ox, w.oy, w.res,
+        w.graph.arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(), tr.env_seed,
+        VEHICLE_HEIGHT, CYCLIST_HEIGHT, w._vehicle_params, w._cyclist_params,
+        w.discs, w.boxes, w._traffic_boxes, w._traffic_box_vel,
+        collision, min_ped, sensor, n_threads,
+    )  # fmt: skip
+    return collision, min_ped, out
+
+
+@pytest.mark.parametrize(
+    "env_id, kw",
+    [
+        ("DRLTH/Town02-Task2-v0", {"weather": "random"}),
+        ("DRLTH/Town03-Task2-v0", {}),
+        ("DRLTH/Density-0.3-v0", {}),  # no traffic at all: empty vehicle arrays
+    ],
+)
+def test_fused_step_equals_the_stage_by_stage_kernels(env_id, kw):
+    E = 7
+    env = make_vec(env_id, E, history=1, **kw)
+    env.reset(seed=11)
+    rng = np.random.default_rng(5)
+    for _ in range(25):  # a mid-episode state: moving traffic, new goals, some collisions
+        env.step(rng.uniform([0.0, -1.0], [2.0, 1.0], size=(E, 2)))
+    base = env.core.world
+    acts = rng.uniform([0.0, -1.0], [2.0, 1.0], size=(4, E, 2))
+    ref = copy.deepcopy(base)
+    ref_out = [_reference_step(ref, a[:, 0].copy(), a[:, 1].copy()) for a in acts]
+    for n_threads in (1, 2, 3, E, 64):  # chunks of envs; more chunks than envs are clamped
+        w = copy.deepcopy(base)
+        for a, (c_ref, m_ref, s_ref) in zip(acts, ref_out):
+            c, m, s = _fused_step(w, a[:, 0].copy(), a[:, 1].copy(), n_threads)
+            np.testing.assert_array_equal(c, c_ref)
+            np.testing.assert_array_equal(m, m_ref)
+            for x, y in zip(s, s_ref):
+                np.testing.assert_array_equal(x, y)
+        for name in STATE:
+            np.testing.assert_array_equal(getattr(w, name), getattr(ref, name), err_msg=name)
+        for name in type(w.traffic).__dataclass_fields__:
+            np.testing.assert_array_equal(
+                getattr(w.traffic, name), getattr(ref.traffic, name), err_msg=name
+            )
+    # the steps really moved things (a kernel that did nothing would fail above, but
+    # only where the reference moved)
+    assert not np.array_equal(ref.robot_pose, base.robot_pose)
+    if base.traffic.veh_pos.size:
+        assert not np.array_equal(ref.traffic.veh_pos, base.traffic.veh_pos)
+    assert ref_out[-1][2][1].any() and ref_out[-1][2][0].any()  # BEV and FPV drawn
+    assert np.isfinite(np.concatenate([m for _, m, _ in ref_out])).any()  # pedestrians near
+
+
+def test_world_step_senses_like_a_separate_sense_call():
+    E = 5
+    a = make_vec("DRLTH/Town01-Task2-v0", E, history=1, weather="random")
+    b = make_vec("DRLTH/Town01-Task2-v0", E, history=1, weather="random")
+    a.reset(seed=2)
+    b.reset(seed=2)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        act = rng.uniform([0.0, -1.0], [2.0, 1.0], size=(E, 2))
+        wa, wb = a.core.world, b.core.world
+        fused = wa.sensors.allocate(E)
+        wa.step(act.astype(np.float64), sense_into=fused)
+        wb.step(act.astype(np.float64))
+        sep = wb.sensors.allocate(E)
+        wb.sense(*sep)
+        for x, y in zip(fused, sep):
+            np.testing.assert_array_equal(x, y)
