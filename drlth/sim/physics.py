@@ -9,6 +9,7 @@ traffic and the robot with its collision check, then the pedestrians' new goals
 and the final primitives. It computes exactly what the separate kernels compute,
 in the same order per environment (``tests/sim/world/test_physics_fused.py``), with
 one fork and join per step instead of about eight and no serial stage between them.
+The ORCA crowd step and the sensors can run in the same region (``crowd``, ``sensor``).
 """
 
 from __future__ import annotations
@@ -17,9 +18,27 @@ import math
 
 from numba import njit, prange
 
+from drlth.sim.crowd.orca import orca_env
 from drlth.sim.kernels import goals_env, integrate_env, pack_env, robot_env
 from drlth.sim.sensors.rig import observe_env
 from drlth.sim.traffic.kernels import traffic_env, traffic_scratch
+
+
+@njit(cache=True)
+def _orca_env(e, pos, vel, radius, active, c):
+    (pref, max_speed, ext_pos, ext_vel, ext_radius, ext_active, ignore,
+     o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
+     nd, mn, th, tho, dt, out, lines, nbi, nbd, onb, onb_d, stack) = c  # fmt: skip
+    # every agent sees its neighbours' old velocities: into out, then copied
+    orca_env(
+        e, pos, vel, pref, radius, max_speed, active,
+        ext_pos, ext_vel, ext_radius, ext_active, ignore,
+        o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
+        nd, mn, th, tho, dt, out, lines[e], nbi[e], nbd[e], onb[e], onb_d[e], stack[e],
+    )  # fmt: skip
+    for i in range(pos.shape[1]):
+        vel[e, i, 0] = out[e, i, 0]
+        vel[e, i, 1] = out[e, i, 1]
 
 
 @njit(cache=True)
@@ -38,6 +57,7 @@ def _sense_env(e, pose, discs, boxes, s):
 
 @njit(cache=True, parallel=True)
 def physics_step(
+    crowd,
     n_sub,
     sub_dt,
     pose,
@@ -74,6 +94,12 @@ def physics_step(
     n_threads,
 ):
     """Advance every environment by ``n_sub`` physics sub-steps of ``sub_dt`` seconds.
+
+    :param crowd: ``None`` (the pedestrians' velocities are already set), or first set
+        them with ORCA, as :func:`~drlth.sim.crowd.orca.orca_velocities` would: (pref,
+        max_speed, ext_pos, ext_vel, ext_radius, ext_active, ignore_robot, the eleven
+        obstacle arrays, neighbor_dist, max_neighbors, time_horizon, time_horizon_obst,
+        dt, out scratch [E, Mp, 2], ``orca_scratch(E, ...)``...).
 
     :param pose: float64 [E, 3] robot pose, in/out; ``v_cmd``, ``w_cmd`` float64 [E].
     :param robot_box: (half length, half width, height) of the robot [m].
@@ -115,6 +141,8 @@ def physics_step(
         lo = c * n_env // n_chunks
         hi = (c + 1) * n_env // n_chunks
         for e in range(lo, hi):
+            if crowd is not None:
+                _orca_env(e, ped_pos, ped_vel, ped_radius, ped_active, crowd)
             for i in range(mp):
                 blocked[e, i] = False
             for _ in range(n_sub):

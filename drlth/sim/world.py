@@ -23,6 +23,7 @@ from drlth.errors import ConfigError, SpawnError
 from drlth.maps import load_town
 from drlth.maps.town import Surface
 from drlth.sim.crowd import build_obstacles, get_crowd_model
+from drlth.sim.crowd.orca import orca_scratch, orca_velocities
 from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
 from drlth.sim.kernels import (
     disc_free,
@@ -176,6 +177,7 @@ class World:
         self.ped_pos = np.zeros((E, Mp, 2), f32)
         self.ped_vel = np.zeros((E, Mp, 2), f32)
         self.ped_pref = np.zeros((E, Mp, 2), f32)
+        self._orca_out = np.zeros((E, Mp, 2), f32)  # ORCA's new velocities, then copied
         self.ped_radius = np.zeros((E, Mp), f32)
         self.ped_vpref = np.zeros((E, Mp), f32)
         self.ped_goal = np.zeros((E, Mp, 2), f32)
@@ -409,7 +411,10 @@ class World:
             0.5,
         )
 
-    def _crowd(self) -> None:
+    def _crowd(self) -> tuple | None:
+        """This step's crowd velocities: set here by the crowd model (returns ``None``) or,
+        for ORCA, the arguments with which :func:`~drlth.sim.physics.physics_step` computes
+        them in its parallel region (the same velocities as ``orca_velocities``)."""
         tr = self.traffic
         Mv = tr.veh_pos.shape[1]
         preferred_velocities(
@@ -436,12 +441,23 @@ class World:
         ev[:, 1 + Mv :] = tr.cyclist_velocity()
         er[:, 1 + Mv :] = tr.cyc_radius
         ea[:, 1 + Mv :] = tr.cyc_active
+        max_speed = np.maximum(self.ped_vpref, 0.3).astype(np.float32)
+        if self.crowd_velocities is orca_velocities:
+            p, o = self.crowd_params, self.obstacles
+            mn = int(p.max_neighbors)
+            return (
+                self.ped_pref, max_speed, ep, ev, er, ea, self.ped_ignore_robot,
+                o.point, o.direction, o.next, o.prev, o.convex, o.count,
+                o.tree_edge, o.tree_left, o.tree_right,
+                np.float32(p.neighbor_dist), mn, np.float32(p.time_horizon),
+                np.float32(p.time_horizon_obst), np.float32(p.dt), self._orca_out,
+            ) + orca_scratch(self.num_envs, o.point.shape[1], mn)  # fmt: skip
         self.crowd_velocities(
             self.ped_pos,
             self.ped_vel,
             self.ped_pref,
             self.ped_radius,
-            np.maximum(self.ped_vpref, 0.3).astype(np.float32),
+            max_speed,
             self.ped_active,
             self.crowd_params,
             obstacles=self.obstacles,
@@ -452,6 +468,7 @@ class World:
             ped_ignore_robot=self.ped_ignore_robot,
             out=self.ped_vel,
         )
+        return None
 
     def _pack_primitives(self) -> None:
         """Fill the sensor discs and boxes (robot excluded) from the state."""
@@ -486,7 +503,7 @@ class World:
         u = (v_cmd - self.robot_v) / cfg.control_dt
         self.robot_v[:] = v_cmd
         self.robot_w[:] = w_cmd
-        self._crowd()
+        crowd = self._crowd()
         collision = np.zeros(E, np.int8)
         min_ped = np.full(E, np.inf)
         tr = self.traffic
@@ -502,7 +519,7 @@ class World:
                 + (fpv, bev, ranges)
             )
         physics_step(
-            self.n_sub, self.sub_dt, self.robot_pose, v_cmd, w_cmd,
+            crowd, self.n_sub, self.sub_dt, self.robot_pose, v_cmd, w_cmd,
             (0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height),
             self._ped_arrays(), self.config.ped_height, self.seed, 0.5,
             self.static_box, self.static_height, self.static_active,

@@ -564,6 +564,139 @@ def _obstacle_neighbors(
 # ---------------------------------------------------------------------------
 
 
+@njit(cache=True)
+def orca_scratch(n_env, n_vert, max_neighbors):
+    """Scratch of :func:`orca_env` for ``n_env`` envs with ``n_vert`` obstacle vertices:
+    (lines, nbi, nbd, onb, onb_d, stack), one row per env (never allocated per agent)."""
+    mn = max(max_neighbors, 0)
+    lines_all = np.empty((n_env, 2, n_vert + 2 * mn + 1, 4), np.float32)
+    nbi_all = np.empty((n_env, 2, mn + 1), np.int64)
+    nbd_all = np.empty((n_env, 2, mn + 1), np.float32)
+    onb_all = np.empty((n_env, n_vert + 1), np.int64)
+    onb_d_all = np.empty((n_env, n_vert + 1), np.float32)
+    stack_all = np.empty((n_env, 2 * n_vert + 4, 2), np.int64)
+    return lines_all, nbi_all, nbd_all, onb_all, onb_d_all, stack_all
+
+
+@njit(cache=True)
+def orca_env(
+    e,
+    pos, vel, pref, radius, max_speed, active,
+    ext_pos, ext_vel, ext_radius, ext_active, ignore_robot,
+    o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
+    neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, dt, out,
+    lines_s, nbi_s, nbd_s, onb_s, onb_d_s, stack_s,
+):  # fmt: skip
+    """Environment ``e``'s part of :func:`_orca_kernel` (arguments as there), with its row
+    of :func:`orca_scratch`: new velocities of its pedestrians into ``out[e]``."""
+    n_agent = pos.shape[1]
+    n_ext = ext_pos.shape[1]
+    mn = max(max_neighbors, 0)
+    nd_sq = neighbor_dist * neighbor_dist
+    inv_th = _ONE / time_horizon
+    inv_tho = _ONE / time_horizon_obst
+    inv_dt = _ONE / dt
+    lines = lines_s[0]
+    proj = lines_s[1]
+    nb = nbi_s[0]
+    nb_d = nbd_s[0]
+    xb = nbi_s[1]
+    xb_d = nbd_s[1]
+    onb = onb_s
+    onb_d = onb_d_s
+    stack = stack_s
+    for i in range(n_agent):
+        if not active[e, i]:
+            out[e, i, 0] = _ZERO
+            out[e, i, 1] = _ZERO
+            continue
+        px = pos[e, i, 0]
+        py = pos[e, i, 1]
+        vx = vel[e, i, 0]
+        vy = vel[e, i, 1]
+        r = radius[e, i]
+        vmax = max_speed[e, i]
+
+        # Obstacle neighbours (RVO2: range = tau_obst * v_max + r).
+        rng = time_horizon_obst * vmax + r
+        n_onb = _obstacle_neighbors(
+            e, px, py, rng * rng, o_pt, o_next, t_edge, t_left, t_right, o_count[e],
+            onb, onb_d, stack,
+        )  # fmt: skip
+        n_lines = _obstacle_lines(
+            e, px, py, vx, vy, r, inv_tho, o_pt, o_dir, o_next, o_prev, o_convex,
+            onb, n_onb, lines,
+        )  # fmt: skip
+        n_obst = n_lines
+
+        # External agents: own budget, full responsibility.
+        n_xb = 0
+        if mn > 0:
+            range_sq = nd_sq
+            for k in range(n_ext):
+                if not ext_active[e, k] or (k == 0 and ignore_robot[e, i]):
+                    continue
+                qx = px - ext_pos[e, k, 0]
+                qy = py - ext_pos[e, k, 1]
+                d = qx * qx + qy * qy
+                if d < range_sq:
+                    if n_xb < mn:
+                        n_xb += 1
+                    j = n_xb - 1
+                    while j != 0 and d < xb_d[j - 1]:
+                        xb[j] = xb[j - 1]
+                        xb_d[j] = xb_d[j - 1]
+                        j -= 1
+                    xb[j] = k
+                    xb_d[j] = d
+                    if n_xb == mn:
+                        range_sq = xb_d[n_xb - 1]
+        for q in range(n_xb):
+            k = xb[q]
+            _agent_line(
+                px, py, vx, vy, r, ext_pos[e, k, 0], ext_pos[e, k, 1], ext_vel[e, k, 0],
+                ext_vel[e, k, 1], ext_radius[e, k], inv_th, inv_dt, _ONE, True, lines,
+                n_lines,
+            )  # fmt: skip
+            n_lines += 1
+
+        # Pedestrian neighbours (RVO2 Agent::insertAgentNeighbor, brute force).
+        n_nb = 0
+        if mn > 0:
+            range_sq = nd_sq
+            for k in range(n_agent):
+                if k == i or not active[e, k]:
+                    continue
+                qx = px - pos[e, k, 0]
+                qy = py - pos[e, k, 1]
+                d = qx * qx + qy * qy
+                if d < range_sq:
+                    if n_nb < mn:
+                        n_nb += 1
+                    j = n_nb - 1
+                    while j != 0 and d < nb_d[j - 1]:
+                        nb[j] = nb[j - 1]
+                        nb_d[j] = nb_d[j - 1]
+                        j -= 1
+                    nb[j] = k
+                    nb_d[j] = d
+                    if n_nb == mn:
+                        range_sq = nb_d[n_nb - 1]
+        for q in range(n_nb):
+            k = nb[q]
+            _agent_line(
+                px, py, vx, vy, r, pos[e, k, 0], pos[e, k, 1], vel[e, k, 0], vel[e, k, 1],
+                radius[e, k], inv_th, inv_dt, _HALF, i < k, lines, n_lines,
+            )  # fmt: skip
+            n_lines += 1
+
+        fail, rx, ry = _lp2(lines, n_lines, vmax, pref[e, i, 0], pref[e, i, 1], False)
+        if fail < n_lines:
+            rx, ry = _lp3(lines, n_lines, n_obst, fail, vmax, rx, ry, proj)
+        out[e, i, 0] = rx
+        out[e, i, 1] = ry
+
+
 @njit(cache=True, parallel=True)
 def _orca_kernel(
     pos, vel, pref, radius, max_speed, active,
@@ -571,122 +704,20 @@ def _orca_kernel(
     o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
     neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, dt, out,
 ):  # fmt: skip
-    n_env, n_agent = pos.shape[0], pos.shape[1]
-    n_ext = ext_pos.shape[1]
-    n_vert = o_pt.shape[1]
-    mn = max(max_neighbors, 0)
-    # Scratch, one row per env, allocated once per call (never inside the agent loop);
+    n_env = pos.shape[0]
+    lines_all, nbi_all, nbd_all, onb_all, onb_d_all, stack_all = orca_scratch(
+        n_env, o_pt.shape[1], max_neighbors
+    )
     # environments are independent: prange over them.
-    lines_all = np.empty((n_env, 2, n_vert + 2 * mn + 1, 4), np.float32)
-    nbi_all = np.empty((n_env, 2, mn + 1), np.int64)
-    nbd_all = np.empty((n_env, 2, mn + 1), np.float32)
-    onb_all = np.empty((n_env, n_vert + 1), np.int64)
-    onb_d_all = np.empty((n_env, n_vert + 1), np.float32)
-    stack_all = np.empty((n_env, 2 * n_vert + 4, 2), np.int64)
-    nd_sq = neighbor_dist * neighbor_dist
-    inv_th = _ONE / time_horizon
-    inv_tho = _ONE / time_horizon_obst
-    inv_dt = _ONE / dt
     for e in prange(n_env):
-        lines = lines_all[e, 0]
-        proj = lines_all[e, 1]
-        nb = nbi_all[e, 0]
-        nb_d = nbd_all[e, 0]
-        xb = nbi_all[e, 1]
-        xb_d = nbd_all[e, 1]
-        onb = onb_all[e]
-        onb_d = onb_d_all[e]
-        stack = stack_all[e]
-        for i in range(n_agent):
-            if not active[e, i]:
-                out[e, i, 0] = _ZERO
-                out[e, i, 1] = _ZERO
-                continue
-            px = pos[e, i, 0]
-            py = pos[e, i, 1]
-            vx = vel[e, i, 0]
-            vy = vel[e, i, 1]
-            r = radius[e, i]
-            vmax = max_speed[e, i]
-
-            # Obstacle neighbours (RVO2: range = tau_obst * v_max + r).
-            rng = time_horizon_obst * vmax + r
-            n_onb = _obstacle_neighbors(
-                e, px, py, rng * rng, o_pt, o_next, t_edge, t_left, t_right, o_count[e],
-                onb, onb_d, stack,
-            )  # fmt: skip
-            n_lines = _obstacle_lines(
-                e, px, py, vx, vy, r, inv_tho, o_pt, o_dir, o_next, o_prev, o_convex,
-                onb, n_onb, lines,
-            )  # fmt: skip
-            n_obst = n_lines
-
-            # External agents: own budget, full responsibility.
-            n_xb = 0
-            if mn > 0:
-                range_sq = nd_sq
-                for k in range(n_ext):
-                    if not ext_active[e, k] or (k == 0 and ignore_robot[e, i]):
-                        continue
-                    qx = px - ext_pos[e, k, 0]
-                    qy = py - ext_pos[e, k, 1]
-                    d = qx * qx + qy * qy
-                    if d < range_sq:
-                        if n_xb < mn:
-                            n_xb += 1
-                        j = n_xb - 1
-                        while j != 0 and d < xb_d[j - 1]:
-                            xb[j] = xb[j - 1]
-                            xb_d[j] = xb_d[j - 1]
-                            j -= 1
-                        xb[j] = k
-                        xb_d[j] = d
-                        if n_xb == mn:
-                            range_sq = xb_d[n_xb - 1]
-            for q in range(n_xb):
-                k = xb[q]
-                _agent_line(
-                    px, py, vx, vy, r, ext_pos[e, k, 0], ext_pos[e, k, 1], ext_vel[e, k, 0],
-                    ext_vel[e, k, 1], ext_radius[e, k], inv_th, inv_dt, _ONE, True, lines,
-                    n_lines,
-                )  # fmt: skip
-                n_lines += 1
-
-            # Pedestrian neighbours (RVO2 Agent::insertAgentNeighbor, brute force).
-            n_nb = 0
-            if mn > 0:
-                range_sq = nd_sq
-                for k in range(n_agent):
-                    if k == i or not active[e, k]:
-                        continue
-                    qx = px - pos[e, k, 0]
-                    qy = py - pos[e, k, 1]
-                    d = qx * qx + qy * qy
-                    if d < range_sq:
-                        if n_nb < mn:
-                            n_nb += 1
-                        j = n_nb - 1
-                        while j != 0 and d < nb_d[j - 1]:
-                            nb[j] = nb[j - 1]
-                            nb_d[j] = nb_d[j - 1]
-                            j -= 1
-                        nb[j] = k
-                        nb_d[j] = d
-                        if n_nb == mn:
-                            range_sq = nb_d[n_nb - 1]
-            for q in range(n_nb):
-                k = nb[q]
-                _agent_line(
-                    px, py, vx, vy, r, pos[e, k, 0], pos[e, k, 1], vel[e, k, 0], vel[e, k, 1],
-                    radius[e, k], inv_th, inv_dt, _HALF, i < k, lines, n_lines,
-                )  # fmt: skip
-                n_lines += 1
-
-            fail, rx, ry = _lp2(lines, n_lines, vmax, pref[e, i, 0], pref[e, i, 1], False)
-            if fail < n_lines:
-                rx, ry = _lp3(lines, n_lines, n_obst, fail, vmax, rx, ry, proj)
-            out[e, i, 0] = rx
-            out[e, i, 1] = ry
+        orca_env(
+            e,
+            pos, vel, pref, radius, max_speed, active,
+            ext_pos, ext_vel, ext_radius, ext_active, ignore_robot,
+            o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
+            neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, dt, out,
+            lines_all[e], nbi_all[e], nbd_all[e], onb_all[e], onb_d_all[e], stack_all[e],
+        )  # fmt: skip
 
 
 def _f32(name: str, arr, shape: tuple[int, ...]) -> np.ndarray:

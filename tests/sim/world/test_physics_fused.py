@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from drlth.envs import make_vec
+from drlth.sim.crowd.orca import orca_velocities
 from drlth.sim.kernels import (
     integrate_pedestrians,
     robot_substep,
@@ -22,13 +23,16 @@ from drlth.sim.physics import physics_step
 from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, step_traffic
 
 STATE = (
-    "robot_pose", "ped_pos", "ped_vel", "ped_goal", "ped_goal_count", "ped_blocked",
+    "robot_pose", "ped_pos", "ped_vel", "ped_pref", "ped_goal", "ped_goal_count", "ped_blocked",
     "discs", "boxes",
 )  # fmt: skip
 
 
 def _reference_step(w, v_cmd, w_cmd):
     """World.step's physics as separate stages (the code the fused kernel replaced)."""
+    # the crowd through the public batched ORCA call (a wrapper: not fused by World)
+    w.crowd_velocities = lambda *a, **k: orca_velocities(*a, **k)
+    assert w._crowd() is None
     cfg = w.config
     tr = w.traffic
     E = w.num_envs
@@ -83,7 +87,10 @@ def _fused_step(w, v_cmd, w_cmd, n_threads):
     w.steps += 1
     out = w.sensors.allocate(E)
     sensor = (w.weather, w.seed, w.steps) + w.sensors.kernel_tables(E) + out
+    crowd = w._crowd()
+    assert crowd is not None  # ORCA: computed inside the fused region
     physics_step(
+        crowd,
         w.n_sub, w.sub_dt, w.robot_pose, v_cmd, w_cmd,
         (0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height),
         w._ped_arrays(), cfg.ped_height, w.seed, 0.5,
