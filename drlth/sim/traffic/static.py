@@ -26,7 +26,7 @@ from numba import njit
 
 from drlth.errors import ConfigError, MapError, SpawnError
 from drlth.sim.rng import WeightedDraw
-from drlth.sim.traffic.lanes import LaneGraph
+from drlth.sim.traffic.lanes import LaneGraph, lane_pose_at, point_index
 
 # Surface codes of docs/ARCHITECTURE.md (drlth.maps.Surface)
 VOID, DRIVING, SHOULDER, SIDEWALK, PARKING, JUNCTION = range(6)
@@ -135,29 +135,117 @@ def _box_cells_kernel(cx, cy, yaw, hl, hw, nu, nv, allowed, ox, oy, res):
     return True
 
 
-def _surface_at(surface: np.ndarray, origin: np.ndarray, res: float, x: float, y: float) -> int:
-    col = int(math.floor((x - origin[0]) / res))
-    row = int(math.floor((y - origin[1]) / res))
+@njit(cache=True)
+def _boxes_overlap_kernel(a0, a1, a2, a3, a4, b0, b1, b2, b3, b4, inflate):
+    # boxes_overlap on scalars, the same operations in the same order
+    ca = math.cos(a2)
+    sa = math.sin(a2)
+    cb = math.cos(b2)
+    sb = math.sin(b2)
+    dx = b0 - a0
+    dy = b1 - a1
+    ahl = a3 + inflate
+    ahw = a4 + inflate
+    bhl = b3 + inflate
+    bhw = b4 + inflate
+    for k in range(4):
+        if k == 0:
+            ux, uy = ca, sa
+        elif k == 1:
+            ux, uy = -sa, ca
+        elif k == 2:
+            ux, uy = cb, sb
+        else:
+            ux, uy = -sb, cb
+        ra = ahl * abs(ca * ux + sa * uy) + ahw * abs(-sa * ux + ca * uy)
+        rb = bhl * abs(cb * ux + sb * uy) + bhw * abs(-sb * ux + cb * uy)
+        if abs(dx * ux + dy * uy) >= ra + rb:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _clip(x, lo, hi):
+    # numpy.clip of one float (NaN stays NaN)
+    if x < lo:
+        x = lo
+    if x > hi:
+        x = hi
+    return x
+
+
+@njit(cache=True)
+def _static_candidate(
+    lane, s, parked, hl, hw, lane_clearance, barrier_intrusion, inflate,
+    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width,
+    surface, allowed, ox, oy, res, placed, n_placed, kc,
+):  # fmt: skip
+    """The box of one draw (lane, s) and whether it passes every check of
+    :func:`place_static_obstacles` (lane edge, raster, spacing, keep-clear discs)."""
+    j = point_index(lane_offsets, lane_s, lane, s)
+    x, y, yaw, lw = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
+    nx = -math.sin(yaw)
+    ny = math.cos(yaw)  # left normal
+    # right-most lane: no driving cell just beyond its right edge
+    edge = 0.5 * lw + 0.5
+    col = math.floor((x - edge * nx - ox) / res)
+    row = math.floor((y - edge * ny - oy) / res)
     if 0 <= row < surface.shape[0] and 0 <= col < surface.shape[1]:
-        return int(surface[row, col])
-    return VOID
+        code = surface[int(row), int(col)]
+        if code == DRIVING or code == JUNCTION:
+            return False, 0.0, 0.0, 0.0
+    if parked:
+        off = lane_clearance + hw
+    else:
+        off = 0.5 * lw + hw - barrier_intrusion
+    cx = x - off * nx
+    cy = y - off * ny
+    nu = max(int(math.ceil(2 * hl / (0.5 * res))), 1) + 1
+    nv = max(int(math.ceil(2 * hw / (0.5 * res))), 1) + 1
+    if not _box_cells_kernel(cx, cy, yaw, hl, hw, nu, nv, allowed, ox, oy, res):
+        return False, 0.0, 0.0, 0.0
+    for q in range(n_placed):
+        if _boxes_overlap_kernel(
+            cx, cy, yaw, hl, hw,
+            placed[q, 0], placed[q, 1], placed[q, 2], placed[q, 3], placed[q, 4],
+            inflate,
+        ):  # fmt: skip
+            return False, 0.0, 0.0, 0.0
+    if kc.shape[0]:
+        ca = math.cos(yaw)
+        sa = math.sin(yaw)
+        for i in range(kc.shape[0]):
+            dx = kc[i, 0] - cx
+            dy = kc[i, 1] - cy
+            lx = _clip(ca * dx + sa * dy, -hl, hl)
+            ly = _clip(-sa * dx + ca * dy, -hw, hw)
+            qx = cx + ca * lx - sa * ly
+            qy = cy + sa * lx + ca * ly
+            if math.hypot(kc[i, 0] - qx, kc[i, 1] - qy) <= kc[i, 2]:
+                return False, 0.0, 0.0, 0.0
+    return True, cx, cy, yaw
 
 
-_TABLES: dict[int, tuple[Any, np.ndarray, LaneGraph, np.ndarray]] = {}
+_TABLES: dict[int, tuple[Any, np.ndarray, LaneGraph, np.ndarray, dict]] = {}
 
 
-def _town_tables(town: Any, surface: np.ndarray) -> tuple[LaneGraph, np.ndarray]:
-    """The lane graph and the allowed-cell raster of ``town``, computed once per town object."""
+def _town_tables(town: Any, surface: np.ndarray) -> tuple[LaneGraph, np.ndarray, dict]:
+    """The lane graph, the allowed-cell raster and a cache of lane draws of ``town``.
+
+    Computed once per town object; the lane-draw cache maps (obstacle length, end margin)
+    to the candidate lanes and their length-weighted :class:`WeightedDraw` (stateless), and
+    ``"lane_length"`` to the lane lengths as a list.
+    """
     hit = _TABLES.get(id(town))
     if hit is not None and hit[0] is town and hit[1] is surface:
-        return hit[2], hit[3]
+        return hit[2], hit[3], hit[4]
     graph = LaneGraph.from_town(town)
     # a static obstacle may lie on road, shoulder, parking or kerb; never in a junction or void
     allowed = np.isin(surface, (DRIVING, SHOULDER, SIDEWALK, PARKING))
     if len(_TABLES) >= 8:
         _TABLES.clear()
-    _TABLES[id(town)] = (town, surface, graph, allowed)
-    return graph, allowed
+    _TABLES[id(town)] = (town, surface, graph, allowed, {})
+    return graph, allowed, _TABLES[id(town)][4]
 
 
 def place_static_obstacles(
@@ -188,68 +276,58 @@ def place_static_obstacles(
         res = float(town.resolution)
     except AttributeError as exc:
         raise MapError(f"static obstacles need a town raster: {exc}") from None
-    graph, allowed = _town_tables(town, surface)
-    kc = np.asarray(list(keep_clear), dtype=np.float64).reshape(-1, 3)
+    graph, allowed, lane_draws = _town_tables(town, surface)
+    if isinstance(keep_clear, np.ndarray):
+        kc = np.ascontiguousarray(keep_clear, dtype=np.float64).reshape(-1, 3)
+    else:
+        kc = np.asarray(list(keep_clear), dtype=np.float64).reshape(-1, 3)
+    ox, oy = float(origin[0]), float(origin[1])
+    if "lane_length" not in lane_draws:
+        lane_draws["lane_length"] = graph.lane_length.tolist()
+    lane_length = lane_draws["lane_length"]
+    g = graph
+    lane_arrays = (g.lane_offsets, g.lane_xy, g.lane_s, g.lane_yaw, g.lane_width)
 
     kinds = [("parked car", p.parked_length, p.parked_width, p.parked_height)] * n_parked
     kinds += [("barrier", p.barrier_length, p.barrier_width, p.barrier_height)] * n_barriers
-    placed: list[np.ndarray] = []
+    placed = np.zeros((len(kinds), 5), np.float64)  # the boxes placed so far (float64)
     heights: list[float] = []
     count = {"parked car": 0, "barrier": 0}
-    lane_draws: dict[float, tuple[np.ndarray, WeightedDraw | None]] = {}
     for what, length, width, height in kinds:
         count[what] += 1
         hl, hw = 0.5 * length, 0.5 * width
-        if length not in lane_draws:
+        key = (length, p.end_margin)
+        if key not in lane_draws:
             lanes = np.flatnonzero(
                 ~graph.lane_in_junction & (graph.lane_length >= length + 2.0 * p.end_margin)
             )
             w = graph.lane_length[lanes].astype(np.float64)
             if lanes.size:
                 w /= w.sum()
-            lane_draws[length] = (lanes, WeightedDraw(w) if lanes.size else None)
-        lanes, draw_lane = lane_draws[length]  # draw_lane(rng): rng.choice(lanes.size, p=w)
+            lane_draws[key] = (lanes.tolist(), WeightedDraw(w) if lanes.size else None)
+        lanes, draw_lane = lane_draws[key]  # draw_lane(rng): rng.choice(len(lanes), p=w)
         total = n_parked if what == "parked car" else n_barriers
-        if lanes.size == 0:
+        if len(lanes) == 0:
             raise SpawnError(f"cannot place {what} {count[what]} of {total}: no lane long enough")
+        n_placed = len(heights)
+        lo = p.end_margin + hl
         for _ in range(p.max_attempts):
-            lane = int(lanes[draw_lane(rng)])
-            lo = p.end_margin + hl
-            s = float(rng.uniform(lo, float(graph.lane_length[lane]) - lo))
-            x, y, yaw, lw = graph.pose(lane, s)
-            nx, ny = -math.sin(yaw), math.cos(yaw)  # left normal
-            # right-most lane: no driving cell just beyond its right edge
-            edge = 0.5 * lw + 0.5
-            if _surface_at(surface, origin, res, x - edge * nx, y - edge * ny) in (
-                DRIVING,
-                JUNCTION,
-            ):
-                continue
-            if what == "parked car":
-                off = p.lane_clearance + hw
-            else:
-                off = 0.5 * lw + hw - p.barrier_intrusion
-            box = np.array([x - off * nx, y - off * ny, yaw, hl, hw])
-            if not _box_cells_ok(box, allowed, origin, res):
-                continue
-            if any(boxes_overlap(box, q, 0.5 * p.spacing) for q in placed):
-                continue
-            if kc.shape[0]:
-                ca, sa = math.cos(yaw), math.sin(yaw)
-                dx, dy = kc[:, 0] - box[0], kc[:, 1] - box[1]
-                lx = np.clip(ca * dx + sa * dy, -hl, hl)
-                ly = np.clip(-sa * dx + ca * dy, -hw, hw)
-                qx = box[0] + ca * lx - sa * ly
-                qy = box[1] + sa * lx + ca * ly
-                if np.any(np.hypot(kc[:, 0] - qx, kc[:, 1] - qy) <= kc[:, 2]):
-                    continue
-            placed.append(box)
-            heights.append(height)
-            break
+            lane = lanes[draw_lane(rng)]
+            s = float(rng.uniform(lo, lane_length[lane] - lo))
+            # the checks of the loop this replaced, one Numba call (_static_candidate)
+            ok, cx, cy, yaw = _static_candidate(
+                lane, s, what == "parked car", hl, hw, p.lane_clearance, p.barrier_intrusion,
+                0.5 * p.spacing, *lane_arrays, surface, allowed, ox, oy, res,
+                placed, n_placed, kc,
+            )  # fmt: skip
+            if ok:
+                placed[n_placed] = (cx, cy, yaw, hl, hw)
+                heights.append(height)
+                break
         else:
             raise SpawnError(
                 f"cannot place {what} {count[what]} of {total} at the road side after "
                 f"{p.max_attempts} attempts (no free right-most lane edge outside junctions)"
             )
-    boxes = np.array(placed, dtype=np.float32).reshape(-1, 5)
+    boxes = placed.astype(np.float32)
     return boxes, np.array(heights, dtype=np.float32)

@@ -167,3 +167,91 @@ def test_spawn_vehicles_spacing_and_errors():
     assert np.all(np.hypot(sp.pos[:, 0] - 60.0, sp.pos[:, 1]) >= 20.0 + 2.25)
     with pytest.raises(SpawnError, match=r"vehicle \d+ of 40"):
         spawn_vehicles(g, np.random.default_rng(0), 40, min_gap=10.0, max_attempts=100)
+
+
+def _reference_candidate(graph, surface, allowed, origin, res, p, lane, s, parked, placed, kc):
+    """The numpy checks of one draw as place_static_obstacles made them before
+    they moved into the Numba helper ``_static_candidate`` (the oracle)."""
+    from drlth.sim.traffic.static import _box_cells_ok
+
+    hl, hw = (0.5 * p.parked_length, 0.5 * p.parked_width) if parked else (
+        0.5 * p.barrier_length, 0.5 * p.barrier_width)  # fmt: skip
+    x, y, yaw, lw = graph.pose(lane, s)
+    nx, ny = -math.sin(yaw), math.cos(yaw)
+    edge = 0.5 * lw + 0.5
+    col = int(math.floor((x - edge * nx - origin[0]) / res))
+    row = int(math.floor((y - edge * ny - origin[1]) / res))
+    if 0 <= row < surface.shape[0] and 0 <= col < surface.shape[1]:
+        if surface[row, col] in (DRIVING, JUNCTION):
+            return None
+    off = p.lane_clearance + hw if parked else 0.5 * lw + hw - p.barrier_intrusion
+    box = np.array([x - off * nx, y - off * ny, yaw, hl, hw])
+    if not _box_cells_ok(box, allowed, origin, res):
+        return None
+    if any(boxes_overlap(box, q, 0.5 * p.spacing) for q in placed):
+        return None
+    if kc.shape[0]:
+        ca, sa = math.cos(yaw), math.sin(yaw)
+        dx, dy = kc[:, 0] - box[0], kc[:, 1] - box[1]
+        lx = np.clip(ca * dx + sa * dy, -hl, hl)
+        ly = np.clip(-sa * dx + ca * dy, -hw, hw)
+        qx = box[0] + ca * lx - sa * ly
+        qy = box[1] + sa * lx + ca * ly
+        if np.any(np.hypot(kc[:, 0] - qx, kc[:, 1] - qy) <= kc[:, 2]):
+            return None
+    return box
+
+
+def test_static_candidate_kernel_matches_the_numpy_checks():
+    from drlth.maps import load_town
+    from drlth.sim.traffic.static import _static_candidate, _town_tables
+
+    town = load_town("Town02")
+    surface = np.asarray(town.surface)
+    graph, allowed, _ = _town_tables(town, surface)
+    origin = np.asarray(town.origin, np.float64)
+    res = float(town.resolution)
+    p = StaticParams()
+    rng = np.random.default_rng(5)
+    placed = np.zeros((40, 5))
+    n_placed = 0
+    hits = 0
+    for _ in range(3000):
+        lane = int(rng.integers(graph.n_lanes))
+        s = float(rng.uniform(-1.0, float(graph.lane_length[lane]) + 1.0))
+        parked = bool(rng.random() < 0.6)
+        nk = int(rng.integers(0, 6))
+        kc = np.c_[rng.uniform(-100, 200, (nk, 2)), rng.uniform(0, 20, nk)].reshape(-1, 3)
+        want = _reference_candidate(
+            graph, surface, allowed, origin, res, p, lane, s, parked, placed[:n_placed], kc
+        )
+        hl, hw = (0.5 * p.parked_length, 0.5 * p.parked_width) if parked else (
+            0.5 * p.barrier_length, 0.5 * p.barrier_width)  # fmt: skip
+        ok, cx, cy, yaw = _static_candidate(
+            lane, s, parked, hl, hw, p.lane_clearance, p.barrier_intrusion, 0.5 * p.spacing,
+            graph.lane_offsets, graph.lane_xy, graph.lane_s, graph.lane_yaw, graph.lane_width,
+            surface, allowed, float(origin[0]), float(origin[1]), res, placed, n_placed, kc,
+        )  # fmt: skip
+        assert ok == (want is not None)
+        if ok:
+            hits += 1
+            assert (cx, cy, yaw) == (want[0], want[1], want[2])  # bit for bit
+            if n_placed < placed.shape[0]:
+                placed[n_placed] = want
+                n_placed += 1
+    assert hits > 50  # both outcomes exercised
+
+
+def test_boxes_overlap_kernel_matches_boxes_overlap():
+    from drlth.sim.traffic.static import _boxes_overlap_kernel
+
+    rng = np.random.default_rng(2)
+    both = [0, 0]
+    for _ in range(4000):
+        a = np.r_[rng.uniform(-5, 5, 2), rng.uniform(-4, 4), rng.uniform(0.1, 3, 2)]
+        b = np.r_[rng.uniform(-5, 5, 2), rng.uniform(-4, 4), rng.uniform(0.1, 3, 2)]
+        inflate = float(rng.uniform(0, 0.5))
+        want = boxes_overlap(a, b, inflate)
+        assert _boxes_overlap_kernel(*a, *b, inflate) == want
+        both[int(want)] += 1
+    assert min(both) > 100
