@@ -89,6 +89,29 @@ def empty_obstacles(num_envs: int) -> ObstacleSet:
     )  # fmt: skip
 
 
+_LOCAL = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0]])  # box corners [4, 2]
+
+
+def _box_corners(static_box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Corners float32 [E, Ms, 4, 2] of every box slot and the used slots bool [E, Ms].
+
+    The arithmetic of :func:`box_polygons` (float64, then rounded to float32), on all
+    boxes at once.
+    """
+    boxes = np.asarray(static_box, dtype=np.float64)
+    if boxes.ndim != 3 or boxes.shape[2] != 5:
+        raise MapError(f"static_box must have shape (E, Ms, 5), got {boxes.shape}")
+    if not np.all(np.isfinite(boxes)):
+        raise MapError("static_box holds non-finite values")
+    hl, hw = boxes[..., 3:4], boxes[..., 4:5]  # [E, Ms, 1]
+    used = (boxes[..., 3] > 0.0) & (boxes[..., 4] > 0.0)
+    c, s = np.cos(boxes[..., 2:3]), np.sin(boxes[..., 2:3])
+    lx, ly = _LOCAL[:, 0] * hl, _LOCAL[:, 1] * hw  # [E, Ms, 4] box frame
+    x = boxes[..., 0:1] + c * lx - s * ly
+    y = boxes[..., 1:2] + s * lx + c * ly
+    return np.stack([x, y], axis=-1).astype(np.float32), used
+
+
 def box_polygons(static_box: np.ndarray) -> list[list[np.ndarray]]:
     """Corners of oriented boxes, counter-clockwise, as RVO2 polygons.
 
@@ -97,24 +120,38 @@ def box_polygons(static_box: np.ndarray) -> list[list[np.ndarray]]:
     :return: per env, a list of float32 [4, 2] corner arrays (front-right,
         front-left, rear-left, rear-right in the box frame: counter-clockwise).
     """
-    boxes = np.asarray(static_box, dtype=np.float64)
-    if boxes.ndim != 3 or boxes.shape[2] != 5:
-        raise MapError(f"static_box must have shape (E, Ms, 5), got {boxes.shape}")
-    if not np.all(np.isfinite(boxes)):
-        raise MapError("static_box holds non-finite values")
-    local = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0]])  # [4, 2]
-    out: list[list[np.ndarray]] = []
-    for env in boxes:
-        polys = []
-        for cx, cy, yaw, hl, hw in env:
-            if hl <= 0.0 or hw <= 0.0:
-                continue
-            c, s = np.cos(yaw), np.sin(yaw)
-            lx, ly = local[:, 0] * hl, local[:, 1] * hw  # [4] box frame
-            xy = np.stack([cx + c * lx - s * ly, cy + s * lx + c * ly], axis=1)  # [4, 2]
-            polys.append(xy.astype(np.float32))
-        out.append(polys)
-    return out
+    corners, used = _box_corners(static_box)
+    return [
+        [corners[e, m].copy() for m in np.flatnonzero(used[e])] for e in range(corners.shape[0])
+    ]
+
+
+def _raw_from_boxes(
+    static_box: np.ndarray, num_envs: int | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The kernel's raw vertex arrays of boxes only (what the general path of
+    :func:`build_obstacles` builds from :func:`box_polygons`, with the same checks)."""
+    corners, used = _box_corners(static_box)
+    n_env = corners.shape[0]
+    if num_envs is not None and num_envs != n_env:
+        raise MapError(f"num_envs={num_envs} but the obstacles cover {n_env} envs")
+    edges = np.roll(corners, -1, axis=2) - corners
+    zero = np.any(np.sum(edges * edges, axis=3) == 0.0, axis=2) & used  # [E, Ms]
+    if zero.any():
+        e, m = np.argwhere(zero)[0]
+        pid = int(np.count_nonzero(used[e, :m]))
+        raise MapError(f"obstacle polygon {pid} of env {int(e)} has a zero-length edge")
+    counts = np.count_nonzero(used, axis=1)
+    n_raw = 4 * int(counts.max(initial=0))
+    raw = np.zeros((n_env, max(n_raw, 1), 2), np.float32)
+    raw_poly = np.full((n_env, max(n_raw, 1)), -1, np.int32)
+    raw_count = (4 * counts).astype(np.int32)
+    for e in range(n_env):
+        k = int(raw_count[e])
+        if k:
+            raw[e, :k] = corners[e, used[e]].reshape(k, 2)
+            raw_poly[e, :k] = np.repeat(np.arange(k // 4, dtype=np.int32), 4)
+    return raw, raw_poly, raw_count, n_raw
 
 
 def build_obstacles(
@@ -136,6 +173,9 @@ def build_obstacles(
     :raises MapError: malformed boxes or polygons (wrong shape, NaN, < 2 vertices,
         zero-length edge), or inputs that disagree on E.
     """
+    if static_box is not None and polygons is None:
+        # boxes only (every episode reset): the same arrays without per-polygon Python
+        return _build_raw(*_raw_from_boxes(static_box, num_envs))
     per_env: list[list[np.ndarray]] | None = None
     if static_box is not None:
         per_env = box_polygons(static_box)
@@ -177,6 +217,13 @@ def build_obstacles(
             raw_poly[e, k : k + len(poly)] = pid
             k += len(poly)
         raw_count[e] = k
+    return _build_raw(raw, raw_poly, raw_count, n_raw)
+
+
+def _build_raw(
+    raw: np.ndarray, raw_poly: np.ndarray, raw_count: np.ndarray, n_raw: int
+) -> ObstacleSet:
+    n_env = raw.shape[0]
     # Cuts add vertices; the worst case is quadratic, so grow on overflow.
     cap = max(8, 4 * n_raw + 16)
     while True:

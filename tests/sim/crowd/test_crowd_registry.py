@@ -111,3 +111,76 @@ def test_out_may_alias_the_velocity_input(name):
     f64 = np.zeros((1, 8, 2))
     model.velocities(pos, vel, pref, *rest, out=f64)
     np.testing.assert_allclose(f64, expected)
+
+
+def _reference_box_polygons(static_box):
+    # box_polygons as a loop over boxes with numpy scalars (the code the vectorised one replaced)
+    local = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0]])
+    out = []
+    for env in np.asarray(static_box, dtype=np.float64):
+        polys = []
+        for cx, cy, yaw, hl, hw in env:
+            if hl <= 0.0 or hw <= 0.0:
+                continue
+            c, s = np.cos(yaw), np.sin(yaw)
+            lx, ly = local[:, 0] * hl, local[:, 1] * hw
+            xy = np.stack([cx + c * lx - s * ly, cy + s * lx + c * ly], axis=1)
+            polys.append(xy.astype(np.float32))
+        out.append(polys)
+    return out
+
+
+def _random_boxes(rng, n_env, n_box):
+    boxes = np.c_[
+        rng.uniform(-200, 200, (n_env * n_box, 2)),
+        rng.uniform(-7, 7, n_env * n_box),
+        rng.uniform(0.1, 3, (n_env * n_box, 2)),
+    ].reshape(n_env, n_box, 5)
+    boxes[rng.random((n_env, n_box)) < 0.3, 3 + rng.integers(0, 2)] = 0.0  # unused slots
+    return boxes.astype(np.float32 if rng.random() < 0.5 else np.float64)
+
+
+def test_box_polygons_match_the_per_box_loop_bit_for_bit():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        boxes = _random_boxes(rng, int(rng.integers(1, 4)), int(rng.integers(0, 9)))
+        got, want = box_polygons(boxes), _reference_box_polygons(boxes)
+        assert len(got) == len(want)
+        for g, w in zip(got, want):
+            assert len(g) == len(w)
+            for a, b in zip(g, w):
+                assert a.dtype == b.dtype == np.float32 and np.array_equal(a, b)
+
+
+def test_boxes_only_fast_path_equals_the_general_builder():
+    # polygons=[[]] * E forces the general (per-polygon) path on the same input
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        boxes = _random_boxes(rng, int(rng.integers(1, 4)), int(rng.integers(0, 9)))
+        fast = build_obstacles(boxes)
+        slow = build_obstacles(boxes, polygons=[[] for _ in range(boxes.shape[0])])
+        for name in fast.__dataclass_fields__:
+            a, b = getattr(fast, name), getattr(slow, name)
+            assert a.dtype == b.dtype and np.array_equal(a, b), name
+
+
+def test_boxes_only_fast_path_errors_match_the_general_builder():
+    # a box too thin for float32 at its position has a zero-length edge
+    boxes = np.array(
+        [[[1, 1, 0, 1, 1], [0, 0, 0, 0, 0]], [[0, 0, 0, 0, 0], [1e7, 1e7, 0, 1, 1e-9]]]
+    )
+    with pytest.raises(MapError) as fast:
+        build_obstacles(boxes)
+    with pytest.raises(MapError) as slow:
+        build_obstacles(boxes, polygons=[[], []])
+    assert (
+        str(fast.value) == str(slow.value) == "obstacle polygon 0 of env 1 has a zero-length edge"
+    )
+    for bad in (np.zeros((2, 5)), np.full((1, 1, 5), np.nan)):
+        with pytest.raises(MapError) as fast:
+            build_obstacles(bad)
+        with pytest.raises(MapError) as slow:
+            build_obstacles(bad, polygons=[[]])
+        assert str(fast.value) == str(slow.value)
+    with pytest.raises(MapError, match="num_envs=3 but the obstacles cover 2 envs"):
+        build_obstacles(boxes[:, :1], num_envs=3)
