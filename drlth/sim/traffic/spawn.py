@@ -15,10 +15,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from drlth.errors import SpawnError
 from drlth.sim.rng import WeightedDraw
-from drlth.sim.traffic.lanes import LaneGraph
+from drlth.sim.traffic.lanes import LaneGraph, lane_pose_at, point_index
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
 from drlth.sim.traffic.state import TrafficState
 
@@ -41,7 +42,10 @@ class LaneSpawn:
 
 
 def _keep_clear_array(keep_clear: Any) -> np.ndarray:
-    kc = np.asarray(list(keep_clear) if keep_clear is not None else [], dtype=np.float64)
+    if isinstance(keep_clear, np.ndarray):
+        kc = np.ascontiguousarray(keep_clear, dtype=np.float64)
+    else:
+        kc = np.asarray(list(keep_clear) if keep_clear is not None else [], dtype=np.float64)
     return kc.reshape(-1, 3) if kc.size else np.zeros((0, 3))
 
 
@@ -50,6 +54,98 @@ def _candidate_lanes(graph: LaneGraph, min_length: float, allow_junction: bool) 
     if not allow_junction:
         ok &= ~graph.lane_in_junction
     return np.flatnonzero(ok)
+
+
+_DRAWS: dict[tuple, tuple[LaneGraph, list[int], WeightedDraw | None, list[float]]] = {}
+
+
+def _lane_draw(
+    graph: LaneGraph, min_length: float, allow_junction: bool
+) -> tuple[list[int], WeightedDraw | None, list[float]]:
+    """Candidate lanes, their length-weighted draw (stateless) and the lane lengths, cached."""
+    key = (id(graph), min_length, allow_junction)
+    hit = _DRAWS.get(key)
+    if hit is not None and hit[0] is graph:
+        return hit[1], hit[2], hit[3]
+    lanes = _candidate_lanes(graph, min_length, allow_junction)
+    weights = graph.lane_length[lanes].astype(np.float64)
+    weights /= weights.sum() if weights.size else 1.0
+    draw = WeightedDraw(weights) if lanes.size else None  # rng.choice(lanes.size, p=weights)
+    if len(_DRAWS) >= 32:
+        _DRAWS.clear()
+    _DRAWS[key] = (graph, lanes.tolist(), draw, graph.lane_length.tolist())
+    return _DRAWS[key][1], draw, _DRAWS[key][3]
+
+
+@njit(cache=True)
+def _py_max(a, b):
+    # Python's max(a, b): the first of equal items (keeps the sign of a zero)
+    return b if b > a else a
+
+
+@njit(cache=True)
+def _py_min(a, b):
+    return b if b < a else a
+
+
+@njit(cache=True)
+def _lane_candidate(
+    lane, s, cyclist, radius, edge_margin, half_length,
+    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, kc,
+):  # fmt: skip
+    """(free, x, y, yaw, d) of a draw (lane, s): its pose on the riding line (lateral
+    offset d, :func:`cyclist_offset` for cyclists, 0 for vehicles) and whether it is
+    clear of every keep-clear disc, with the arithmetic of the Python loop it replaced."""
+    j = point_index(lane_offsets, lane_s, lane, s)
+    x, y, yaw, w = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
+    d = 0.0
+    if cyclist:
+        lim = _py_max(0.5 * w - radius - 0.05, 0.0)
+        d = _py_min(_py_max(-(0.5 * w - edge_margin), -lim), lim)
+    x -= d * math.sin(yaw)
+    y += d * math.cos(yaw)
+    for i in range(kc.shape[0]):
+        if math.hypot(kc[i, 0] - x, kc[i, 1] - y) < kc[i, 2] + half_length:
+            return False, x, y, yaw, d
+    return True, x, y, yaw, d
+
+
+@njit(cache=True)
+def _below(d2, t):
+    # is sqrt(d2) < t? 1 yes, 0 no, 2 too close to tell apart from rounding (ask math.hypot)
+    if not t > 0.0:
+        return 0
+    if t < 1e-100 or t > 1e100:
+        return 2
+    t2 = t * t
+    if d2 < t2 * (1.0 - 1e-9):
+        return 1
+    if d2 > t2 * (1.0 + 1e-9):
+        return 0
+    return 2
+
+
+@njit(cache=True)
+def _gap_check(x, y, yaw, xs, ys, yaws, n, near, far):
+    """The spacing test against the n agents placed so far: 0 clear, 1 too close,
+    2 undecided (a distance within rounding of a threshold: redo it with math.hypot).
+
+    Too close to agent j: distance < ``near``, or < ``far`` when heading the same way
+    (cos of the yaw difference > 0.5).
+    """
+    undecided = False
+    for j in range(n):
+        dx = xs[j] - x
+        dy = ys[j] - y
+        d2 = dx * dx + dy * dy
+        r = _below(d2, near)
+        if r == 0 and math.cos(yaws[j] - yaw) > 0.5:
+            r = _below(d2, far)
+        if r == 1:
+            return 1
+        if r == 2:
+            undecided = True
+    return 2 if undecided else 0
 
 
 def _spawn(
@@ -61,44 +157,44 @@ def _spawn(
     half_width: float,
     min_gap: float,
     vrange: tuple[float, float],
-    offset_fn: Any,
+    cyclist: CyclistParams | None,
     keep_clear: Any,
     allow_junction: bool,
     max_attempts: int,
 ) -> LaneSpawn:
+    # cyclist: the riding-line offset (cyclist_offset) of these params; None: lane centre
     if not isinstance(n, (int, np.integer)) or n < 0:
         raise SpawnError(f"number of {what} must be a non-negative integer, got {n!r}")
-    lanes = _candidate_lanes(graph, 2.0 * half_length + 0.5, allow_junction)
-    if n > 0 and lanes.size == 0:
+    lanes, draw_lane, lane_length = _lane_draw(graph, 2.0 * half_length + 0.5, allow_junction)
+    if n > 0 and len(lanes) == 0:
         raise SpawnError(f"cannot place {what}: no lane is long enough (or all are in junctions)")
     kc = _keep_clear_array(keep_clear)
-    weights = graph.lane_length[lanes].astype(np.float64)
-    weights /= weights.sum() if weights.size else 1.0
+    g = graph
+    lane_arrays = (g.lane_offsets, g.lane_xy, g.lane_s, g.lane_yaw, g.lane_width)
+    radius, edge_margin = (0.0, 0.0) if cyclist is None else (cyclist.radius, cyclist.edge_margin)
+    near, far = 2.0 * half_length + 0.5, min_gap + 2.0 * half_length
     out_lane, out_s, out_xy, out_yaw, out_d = [], [], [], [], []
-    draw_lane = WeightedDraw(weights) if n > 0 else None  # rng.choice(lanes.size, p=weights)
+    xs, ys, yaws = np.zeros(n), np.zeros(n), np.zeros(n)
     for k in range(n):
         for _ in range(max_attempts):
-            lane = int(lanes[draw_lane(rng)])
-            length = float(graph.lane_length[lane])
+            lane = lanes[draw_lane(rng)]
+            length = lane_length[lane]
             s = float(rng.uniform(half_length, length - half_length))
-            x, y, yaw, w = graph.pose(lane, s)
-            d = offset_fn(w)
-            x -= d * math.sin(yaw)
-            y += d * math.cos(yaw)
-            if kc.shape[0] and np.any(
-                np.hypot(kc[:, 0] - x, kc[:, 1] - y) < kc[:, 2] + half_length
-            ):
+            free, x, y, yaw, d = _lane_candidate(
+                lane, s, cyclist is not None, radius, edge_margin, half_length, *lane_arrays, kc
+            )
+            if not free:
                 continue
-            ok = True
-            for j in range(len(out_lane)):
-                dist = math.hypot(out_xy[j][0] - x, out_xy[j][1] - y)
-                aligned = math.cos(out_yaw[j] - yaw) > 0.5
-                if dist < 2.0 * half_length + 0.5 or (
-                    aligned and dist < min_gap + 2.0 * half_length
-                ):
-                    ok = False
-                    break
-            if ok:
+            gap = _gap_check(x, y, yaw, xs, ys, yaws, k, near, far)
+            if gap == 2:  # the exact test, as it always was
+                gap = 0
+                for j in range(k):
+                    dist = math.hypot(out_xy[j][0] - x, out_xy[j][1] - y)
+                    aligned = math.cos(out_yaw[j] - yaw) > 0.5
+                    if dist < near or (aligned and dist < far):
+                        gap = 1
+                        break
+            if gap == 0:
                 break
         else:
             raise SpawnError(
@@ -110,6 +206,7 @@ def _spawn(
         out_xy.append((x, y))
         out_yaw.append(yaw)
         out_d.append(d)
+        xs[k], ys[k], yaws[k] = x, y, yaw
     f32 = np.float32
     return LaneSpawn(
         lane=np.array(out_lane, np.int32),
@@ -150,7 +247,7 @@ def spawn_vehicles(
         0.5 * p.width,
         min_gap,
         (p.vdes_min, p.vdes_max),
-        lambda w: 0.0,
+        None,
         keep_clear,
         allow_junction,
         max_attempts,
@@ -188,7 +285,7 @@ def spawn_cyclists(
         p.radius,
         min_gap,
         (p.speed_min, p.speed_max),
-        lambda w: cyclist_offset(w, p),
+        p,
         keep_clear,
         allow_junction,
         max_attempts,

@@ -255,3 +255,104 @@ def test_boxes_overlap_kernel_matches_boxes_overlap():
         assert _boxes_overlap_kernel(*a, *b, inflate) == want
         both[int(want)] += 1
     assert min(both) > 100
+
+
+def _reference_spawn(graph, rng, n, half_length, min_gap, vrange, offset_fn, keep_clear):
+    # spawn._spawn before its per-draw checks moved into Numba (the oracle)
+    from drlth.sim.rng import WeightedDraw
+
+    lanes = np.flatnonzero((graph.lane_length >= 2.0 * half_length + 0.5) & ~graph.lane_in_junction)
+    kc = np.asarray(list(keep_clear), dtype=np.float64).reshape(-1, 3)
+    weights = graph.lane_length[lanes].astype(np.float64)
+    weights /= weights.sum()
+    draw_lane = WeightedDraw(weights)
+    out = []
+    for _k in range(n):
+        for _ in range(200):
+            lane = int(lanes[draw_lane(rng)])
+            length = float(graph.lane_length[lane])
+            s = float(rng.uniform(half_length, length - half_length))
+            x, y, yaw, w = graph.pose(lane, s)
+            d = offset_fn(w)
+            x -= d * math.sin(yaw)
+            y += d * math.cos(yaw)
+            if kc.shape[0] and np.any(
+                np.hypot(kc[:, 0] - x, kc[:, 1] - y) < kc[:, 2] + half_length
+            ):
+                continue
+            ok = True
+            for _lane, _s, xj, yj, yawj, _d in out:
+                dist = math.hypot(xj - x, yj - y)
+                aligned = math.cos(yawj - yaw) > 0.5
+                if dist < 2.0 * half_length + 0.5 or (
+                    aligned and dist < min_gap + 2.0 * half_length
+                ):
+                    ok = False
+                    break
+            if ok:
+                break
+        else:
+            raise SpawnError("full")
+        out.append((lane, s, x, y, yaw, d))
+    vdes = rng.uniform(vrange[0], vrange[1], n).astype(np.float32)
+    return out, vdes
+
+
+@pytest.mark.parametrize("kind", ["vehicle", "cyclist"])
+def test_spawn_matches_the_python_loop_bit_for_bit(kind):
+    from drlth.maps import load_town
+    from drlth.sim.traffic import CyclistParams, VehicleParams, cyclist_offset, spawn_cyclists
+
+    graph = LaneGraph.from_town(load_town("Town03"))
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        kc = [tuple(v) for v in np.c_[rng.uniform(-150, 150, (6, 2)), rng.uniform(1, 30, 6)]]
+        n, gap = int(rng.integers(1, 25)), float(rng.uniform(2, 12))
+        r1, r2 = np.random.default_rng(seed + 100), np.random.default_rng(seed + 100)
+        if kind == "vehicle":
+            p = VehicleParams()
+            got = spawn_vehicles(graph, r1, n, min_gap=gap, keep_clear=kc)
+            want, vdes = _reference_spawn(
+                graph, r2, n, 0.5 * p.length, gap, (p.vdes_min, p.vdes_max), lambda w: 0.0, kc
+            )
+        else:
+            p = CyclistParams()
+            got = spawn_cyclists(graph, r1, n, min_gap=gap, keep_clear=np.array(kc))
+            want, vdes = _reference_spawn(
+                graph, r2, n, p.radius, gap, (p.speed_min, p.speed_max),
+                lambda w, p=p: cyclist_offset(w, p), kc,
+            )  # fmt: skip
+        lane, s, x, y, yaw, d = (np.array(c) for c in zip(*want))
+        assert np.array_equal(got.lane, lane) and np.array_equal(got.s, s.astype(np.float32))
+        assert np.array_equal(got.pos, np.c_[x, y].astype(np.float32))
+        assert np.array_equal(got.yaw, yaw.astype(np.float32))
+        assert np.array_equal(got.d, d.astype(np.float32)) and np.array_equal(got.vdes, vdes)
+        assert r1.bit_generator.state == r2.bit_generator.state
+
+
+def test_gap_check_is_exact_or_undecided():
+    from drlth.sim.traffic.spawn import _gap_check
+
+    rng = np.random.default_rng(9)
+    near, far = 5.0, 14.5
+    undecided = 0
+    for _ in range(3000):
+        n = int(rng.integers(1, 6))
+        x, y, yaw = (float(v) for v in rng.uniform(-50, 50, 3))
+        ang = rng.uniform(-np.pi, np.pi, n)
+        # distances at, just around and away from both thresholds
+        dist = rng.choice(
+            [near, far, np.nextafter(near, 0), np.nextafter(far, 99), 3.0, 9.0, 20.0], n
+        )
+        xs, ys = x + dist * np.cos(ang), y + dist * np.sin(ang)
+        yaws = rng.uniform(-4, 4, n)
+        want = 0
+        for j in range(n):
+            dj = math.hypot(xs[j] - x, ys[j] - y)
+            if dj < near or (math.cos(yaws[j] - yaw) > 0.5 and dj < far):
+                want = 1
+                break
+        got = _gap_check(x, y, yaw, xs, ys, yaws, n, near, far)
+        assert got == want or got == 2
+        undecided += got == 2
+    assert 0 < undecided < 1500
