@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from drlth.errors import ConfigError, SpawnError
 from drlth.maps import load_town
@@ -262,7 +263,7 @@ class World:
                 rng,
                 sc.parked_cars,
                 sc.barriers,
-                keep_clear=list(keep) + [(p[0], p[1], 1.2) for p in route.points[::2]],
+                keep_clear=_discs(keep, route.points[::2], 1.2),
             )
             self.static_box[e, :n] = boxes
             self.static_height[e, :n] = heights
@@ -287,28 +288,26 @@ class World:
         sc, cfg = self.scenario, self.config
         veh = cyc = None
         act = self.static_active[e]
-        keep = list(keep) + [
-            (b[0], b[1], float(np.hypot(b[3], b[4])) + 0.5) for b in self.static_box[e, act]
-        ]
+        sb = self.static_box[e, act]
+        # (x, y, r) rows of the statics: float32 hypot, as the scalar np.hypot of a row gave
+        keep = _discs(keep, sb[:, :2], np.hypot(sb[:, 3], sb[:, 4]).astype(np.float64) + 0.5)
         if sc.vehicles:
             veh = spawn_vehicles(
                 self.graph, rng, sc.vehicles, keep_clear=keep, max_attempts=cfg.max_spawn_attempts
             )
         if sc.cyclists:
-            kc = list(keep)
-            if veh is not None:
-                kc += [(p[0], p[1], 3.0) for p in veh.pos]
+            kc = keep if veh is None else _discs(keep, veh.pos, 3.0)
             cyc = spawn_cyclists(
                 self.graph, rng, sc.cyclists, keep_clear=kc, max_attempts=cfg.max_spawn_attempts
             )
         write_env(self.traffic, e, int(rng.integers(0, 2**63 - 1)), veh, cyc, initial_speed=0.5)
         # static obstacles must not overlap moving traffic at spawn: drop such statics
         if veh is not None and self.static_active[e].any():
-            for j in np.nonzero(self.static_active[e])[0]:
-                b = self.static_box[e, j]
-                d = np.hypot(veh.pos[:, 0] - b[0], veh.pos[:, 1] - b[1])
-                if np.any(d < b[3] + 3.0):
-                    self.static_active[e, j] = False
+            js = np.flatnonzero(self.static_active[e])
+            b = self.static_box[e, js]  # [J, 5] float32, vehicles [Mv, 2] float32
+            d = np.hypot(veh.pos[None, :, 0] - b[:, None, 0], veh.pos[None, :, 1] - b[:, None, 1])
+            hit = np.any(d < (b[:, 3] + 3.0)[:, None], axis=1)
+            self.static_active[e, js[hit]] = False
 
     def _place_pedestrians(self, e, rng, route: Route) -> None:
         sc, cfg = self.scenario, self.config
@@ -317,10 +316,11 @@ class World:
         self.ped_vel[e] = 0.0
         if M == 0:
             return
-        # scalar arithmetic on Python floats (bit for bit the same as on the arrays)
+        # a draw is (k, a, bx, by): the spot pts[k] + a * (bx, by), (bx, by) the route normal
+        # at k or a unit vector; _ped_spot_free does the arithmetic and the checks
         s0, s1 = (float(v) for v in route.points[0])
-        pts = route.points.tolist()
-        normals = np.stack([-np.sin(route.yaw), np.cos(route.yaw)], axis=1).tolist()
+        pts = np.ascontiguousarray(route.points, np.float64)
+        normals = np.ascontiguousarray(np.stack([-np.sin(route.yaw), np.cos(route.yaw)], axis=1))
         n_pts = len(pts)
         n_route = int(round(sc.ped_on_route_fraction * M))
         placed = np.zeros((M, 3), np.float64)  # x, y, r of the pedestrians placed so far
@@ -328,50 +328,56 @@ class World:
         tr = self.traffic
         veh_pos, veh_active = tr.veh_pos[e], tr.veh_active[e]
         seg_lo = min(10.0, max(0.0, route.length - DENSITY_SEGMENT_LENGTH_M))
-        if sc.density is not None:
-            half_lane = 0.5 * float(np.median(self.town.lane_width))
+        density = sc.density is not None
+        if density:
+            half_lane = self.__dict__.get("_half_lane")
+            if half_lane is None:
+                half_lane = self._half_lane = 0.5 * float(np.median(self.town.lane_width))
         clearance = cfg.spawn_clearance_m
         walkable, ox, oy, res = self.walkable, self.ox, self.oy, self.res
-        standing = np.zeros(M, bool)
-        vpref = np.zeros(M, np.float64)
-        ignore = np.zeros(M, bool)
+        r_lo, r_hi = cfg.ped_radius
+        v_lo, v_hi = cfg.ped_speed
+        k_lo = min(n_pts - 1, 12)
+        attempts = range(cfg.max_spawn_attempts)
+        f_stand, f_ignore = sc.ped_standing_fraction, sc.ped_ignore_robot_fraction
+        standing, vpref, ignore = [], [], []
         for i in range(M):
-            r = float(rng.uniform(*cfg.ped_radius))
-            for _attempt in range(cfg.max_spawn_attempts):
-                if sc.density is not None:
+            r = float(rng.uniform(r_lo, r_hi))
+            for _attempt in attempts:
+                if density:
                     # the sweep's 30 m x 8 m segment, centred on the road centre line
                     k = int(min(n_pts - 1, seg_lo + rng.uniform(0, DENSITY_SEGMENT_LENGTH_M)))
-                    lat = half_lane + rng.uniform(-0.5, 0.5) * DENSITY_SEGMENT_WIDTH_M
-                    p0 = pts[k][0] + lat * normals[k][0]
-                    p1 = pts[k][1] + lat * normals[k][1]
+                    a = half_lane + rng.uniform(-0.5, 0.5) * DENSITY_SEGMENT_WIDTH_M
+                    bx = by = 0.0
+                    on_normal = True
                 elif i < n_route:
-                    k = int(rng.integers(min(n_pts - 1, 12), n_pts))
-                    u = rng.uniform(-6.0, 6.0)
-                    p0 = pts[k][0] + u * normals[k][0]
-                    p1 = pts[k][1] + u * normals[k][1]
+                    k = int(rng.integers(k_lo, n_pts))
+                    a = rng.uniform(-6.0, 6.0)
+                    bx = by = 0.0
+                    on_normal = True
                 else:
                     k = int(rng.integers(n_pts))
                     ang = rng.uniform(0, 2 * np.pi)
-                    ca, sa = np.cos(ang), np.sin(ang)
-                    u = rng.uniform(3.0, 20.0)
-                    p0 = pts[k][0] + float(u * ca)
-                    p1 = pts[k][1] + float(u * sa)
-                if np.hypot(p0 - s0, p1 - s1) < clearance:
-                    continue
-                if not disc_free(
-                    p0, p1, r, walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active
-                ):
-                    continue
-                break
+                    bx, by = np.cos(ang), np.sin(ang)
+                    a = rng.uniform(3.0, 20.0)
+                    on_normal = False
+                if _ped_spot_free(
+                    k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
+                    walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active,
+                ):  # fmt: skip
+                    break
             else:
                 raise SpawnError(
                     f"could not place pedestrian {i + 1} of {M} on {sc.town} after "
                     f"{cfg.max_spawn_attempts} attempts: the crowd does not fit the area"
                 )
-            placed[i] = (p0, p1, r)
-            standing[i] = rng.random() < sc.ped_standing_fraction
-            vpref[i] = 0.0 if standing[i] else rng.uniform(*cfg.ped_speed)
-            ignore[i] = rng.random() < sc.ped_ignore_robot_fraction
+            st = rng.random() < f_stand
+            standing.append(st)
+            vpref.append(0.0 if st else rng.uniform(v_lo, v_hi))
+            ignore.append(rng.random() < f_ignore)
+        standing = np.array(standing, bool)
+        vpref = np.array(vpref, np.float64)
+        ignore = np.array(ignore, bool)
         self.ped_pos[e, :M] = placed[:, :2]
         self.ped_home[e, :M] = placed[:, :2]
         self.ped_radius[e, :M] = placed[:, 2]
@@ -674,6 +680,39 @@ class World:
     def collision_name(self, code: int) -> str:
         """Name of a collision class code."""
         return COLLISION_CLASSES[int(code)]
+
+
+def _discs(head, xy, r) -> np.ndarray:
+    """float64 [N, 3] keep-clear discs: the (x, y, r) rows ``head`` (a list or an array),
+    then the points ``xy`` [K, 2] with radius ``r`` (a scalar or [K])."""
+    head = np.asarray(head, np.float64).reshape(-1, 3)
+    tail = np.empty((len(xy), 3), np.float64)
+    tail[:, :2] = xy
+    tail[:, 2] = r
+    return np.concatenate([head, tail])
+
+
+@njit(cache=True)
+def _ped_spot_free(
+    k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
+    walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active,
+):  # fmt: skip
+    """Whether pedestrian i of radius r fits at pts[k] + a * (bx, by) (with (bx, by) the
+    route normal at k when ``on_normal``): outside the robot's start clearance and free
+    (:func:`~drlth.sim.kernels.disc_free`). On success the spot goes into ``placed[i]``."""
+    if on_normal:
+        bx = normals[k, 0]
+        by = normals[k, 1]
+    p0 = pts[k, 0] + a * bx
+    p1 = pts[k, 1] + a * by
+    if math.hypot(p0 - s0, p1 - s1) < clearance:
+        return False
+    if not disc_free(p0, p1, r, walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active):
+        return False
+    placed[i, 0] = p0
+    placed[i, 1] = p1
+    placed[i, 2] = r
+    return True
 
 
 def _copy_obstacle_row(dst, e: int, src) -> None:

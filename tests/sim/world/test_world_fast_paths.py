@@ -127,3 +127,65 @@ def test_pack_primitives_kernel_equals_the_array_code():
     boxes[:, Mv:, 5] = w.static_height
     np.testing.assert_array_equal(w.discs, discs)
     np.testing.assert_array_equal(w.boxes, boxes)
+
+
+def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
+    from drlth.sim.world import _ped_spot_free
+
+    env = make_vec("DRLTH/Town02-Task2-v0", 2, history=1)
+    env.reset(seed=1)
+    w = env.core.world
+    route = w.routes[0]
+    pts, yaw = route.points, route.yaw
+    normals = np.ascontiguousarray(np.stack([-np.sin(yaw), np.cos(yaw)], axis=1))
+    ptl, nl = pts.tolist(), normals.tolist()
+    s0, s1 = (float(v) for v in pts[0])
+    statics = np.ascontiguousarray(w.static_box[0, w.static_active[0]])
+    veh_pos, veh_active = w.traffic.veh_pos[0], w.traffic.veh_active[0]
+    rng = np.random.default_rng(3)
+    placed = np.zeros((40, 3))
+    n = 0
+    outcomes = [0, 0]
+    for _ in range(3000):
+        k = int(rng.integers(len(pts)))
+        r = float(rng.uniform(0.25, 0.35))
+        if rng.random() < 0.5:  # along the route normal (the on-route and density draws)
+            a = rng.uniform(-6.0, 6.0)
+            bx = by = 0.0
+            p0, p1 = ptl[k][0] + a * nl[k][0], ptl[k][1] + a * nl[k][1]
+            on_normal = True
+        else:  # in a direction (the off-route draws)
+            ang = rng.uniform(0, 2 * np.pi)
+            bx, by = np.cos(ang), np.sin(ang)
+            a = rng.uniform(3.0, 20.0)
+            p0, p1 = ptl[k][0] + float(a * bx), ptl[k][1] + float(a * by)
+            on_normal = False
+        want = np.hypot(p0 - s0, p1 - s1) >= w.config.spawn_clearance_m and disc_free(
+            p0, p1, r, w.walkable, w.ox, w.oy, w.res, statics, placed, n, veh_pos, veh_active
+        )
+        got = _ped_spot_free(
+            k, a, bx, by, on_normal, pts, normals, s0, s1, w.config.spawn_clearance_m, r,
+            w.walkable, w.ox, w.oy, w.res, statics, placed, n, veh_pos, veh_active,
+        )  # fmt: skip
+        assert got == want
+        outcomes[int(got)] += 1
+        if got:
+            assert tuple(placed[n]) == (p0, p1, r)  # bit for bit
+            n = min(n + 1, placed.shape[0] - 1)
+    assert min(outcomes) > 100
+
+
+def test_keep_clear_rows_equal_the_list_form():
+    from drlth.sim.world import _discs
+
+    rng = np.random.default_rng(0)
+    b = rng.uniform(-50, 50, (7, 5)).astype(np.float32)
+    head = [(1.5, -2.0, 6.0), (3.0, 4.0, 3.0)]
+    want = np.asarray(
+        head + [(q[0], q[1], float(np.hypot(q[3], q[4])) + 0.5) for q in b], np.float64
+    )
+    got = _discs(head, b[:, :2], np.hypot(b[:, 3], b[:, 4]).astype(np.float64) + 0.5)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+    want = np.asarray(head + [(q[0], q[1], 3.0) for q in b[:, :2]], np.float64)
+    assert np.array_equal(_discs(head, b[:, :2], 3.0), want)
+    assert _discs(head, np.zeros((0, 2)), 1.2).shape == (2, 3)
