@@ -163,43 +163,96 @@ class Route:
     length: float
 
 
+def _seg_lengths(xy: np.ndarray) -> np.ndarray:
+    # np.linalg.norm(np.diff(xy, axis=0), axis=1), the same operations without the wrappers
+    d = xy[1:] - xy[:-1]
+    return np.sqrt(np.add.reduce(d * d, axis=1))
+
+
 def _resample(xy: np.ndarray, step: float) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.concatenate([[0.0], np.cumsum(_seg_lengths(xy))])
     n = max(2, int(math.floor(s[-1] / step)) + 1)
     t = np.linspace(0.0, s[-1], n)
     return np.stack([np.interp(t, s, xy[:, 0]), np.interp(t, s, xy[:, 1])], axis=1)
+
+
+@dataclass(frozen=True)
+class _RouteTables:
+    """What route sampling reads of a town, as lists and float64 arrays (built once)."""
+
+    starts: np.ndarray  # lanes a route may start on
+    lane_length: list
+    lane_offsets: list
+    succ_offsets: list
+    succ: list
+    lane_xy: np.ndarray  # float64 [P, 2]
+    joins: dict  # (lane, next lane) -> the next lane's first point repeats the lane's last
+
+
+_ROUTE_TABLES: dict[int, tuple[object, _RouteTables]] = {}
+
+
+def _route_tables(town) -> _RouteTables:
+    hit = _ROUTE_TABLES.get(id(town))
+    if hit is not None and hit[0] is town:
+        return hit[1]
+    lane_length = np.asarray(town.lane_length)
+    tables = _RouteTables(
+        starts=np.nonzero(~np.asarray(town.lane_in_junction) & (lane_length > 5.0))[0],
+        lane_length=lane_length.tolist(),
+        lane_offsets=np.asarray(town.lane_offsets).tolist(),
+        succ_offsets=np.asarray(town.succ_offsets).tolist(),
+        succ=np.asarray(town.succ).tolist(),
+        lane_xy=np.asarray(town.lane_xy, np.float64),
+        joins={},
+    )
+    if len(_ROUTE_TABLES) >= 8:
+        _ROUTE_TABLES.clear()
+    _ROUTE_TABLES[id(town)] = (town, tables)
+    return tables
 
 
 def route_from_lanes(
     town, lanes: list[int], start_s: float, length: float, spacing: float
 ) -> Route:
     """Cut a route of ``length`` metres starting at ``start_s`` on ``lanes[0]``."""
+    tab = _route_tables(town)
+    offsets, lane_xy, joins = tab.lane_offsets, tab.lane_xy, tab.joins
     pieces = []
+    prev = None
     for k in lanes:
-        a, b = int(town.lane_offsets[k]), int(town.lane_offsets[k + 1])
-        pts = np.asarray(town.lane_xy[a:b], np.float64)
-        if pieces and np.linalg.norm(pieces[-1][-1] - pts[0]) < 1e-6:
-            pts = pts[1:]
-        pieces.append(pts)
+        a, b = offsets[k], offsets[k + 1]
+        if prev is not None:
+            dup = joins.get((prev, k))
+            if dup is None:
+                last = lane_xy[offsets[prev + 1] - 1]
+                dup = joins[(prev, k)] = bool(np.linalg.norm(last - lane_xy[a]) < 1e-6)
+            if dup:
+                a += 1
+        pieces.append(lane_xy[a:b])
+        prev = k
     xy = np.concatenate(pieces)
-    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.concatenate([[0.0], np.cumsum(_seg_lengths(xy))])
     keep = (s >= start_s - 1e-9) & (s <= start_s + length + 1e-9)
-    idx = np.nonzero(keep)[0]
     t0, t1 = start_s, min(start_s + length, s[-1])
-    p0 = [np.interp(t0, s, xy[:, 0]), np.interp(t0, s, xy[:, 1])]
-    p1 = [np.interp(t1, s, xy[:, 0]), np.interp(t1, s, xy[:, 1])]
-    cut = np.concatenate([[p0], xy[idx], [p1]])
-    cut = cut[np.concatenate([[True], np.linalg.norm(np.diff(cut, axis=0), axis=1) > 1e-6])]
-    pts = _resample(cut, 1.0)
-    d = np.diff(pts, axis=0)
+    px, py = np.interp([t0, t1], s, xy[:, 0]), np.interp([t0, t1], s, xy[:, 1])
+    mid = xy[keep]
+    cut = np.empty((len(mid) + 2, 2))
+    cut[0] = px[0], py[0]
+    cut[1:-1] = mid
+    cut[-1] = px[1], py[1]
+    step = np.empty(len(cut), bool)
+    step[0] = True
+    step[1:] = _seg_lengths(cut) > 1e-6
+    pts = _resample(cut[step], 1.0)
+    d = pts[1:] - pts[:-1]
     yaw = np.arctan2(d[:, 1], d[:, 0])
     yaw = np.concatenate([yaw, yaw[-1:]])
-    total = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    seg = np.sqrt(np.add.reduce(d * d, axis=1))
+    total = float(np.sum(seg))
     n_sub = max(1, int(math.ceil(total / spacing - 1e-6)))
     sg_s = np.minimum(np.arange(1, n_sub + 1) * spacing, total)
-    ps = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    ps = np.concatenate([[0.0], np.cumsum(seg)])
     subgoals = np.stack([np.interp(sg_s, ps, pts[:, 0]), np.interp(sg_s, ps, pts[:, 1])], axis=1)
     return Route(tuple(int(k) for k in lanes), pts, yaw, subgoals, total)
 
@@ -212,26 +265,30 @@ def sample_route(
     Starts on a lane outside junctions, follows random successors.
     :raises SpawnError: when no route of that length is found in ``max_attempts``.
     """
-    n_lanes = len(town.lane_length)
-    starts = np.nonzero(~np.asarray(town.lane_in_junction) & (np.asarray(town.lane_length) > 5.0))[
-        0
-    ]
+    tab = _route_tables(town)
+    n_lanes = len(tab.lane_length)
+    starts, lane_length, succ_offsets, succ = (
+        tab.starts,
+        tab.lane_length,
+        tab.succ_offsets,
+        tab.succ,
+    )
     if len(starts) == 0:
         raise SpawnError(f"map {town.name} has no lane outside junctions to start a route on")
     for _ in range(max_attempts):
         k = int(rng.choice(starts))
-        start_s = float(rng.uniform(0.0, max(0.0, float(town.lane_length[k]) - 5.0)))
+        start_s = float(rng.uniform(0.0, max(0.0, lane_length[k] - 5.0)))
         lanes = [k]
-        acc = float(town.lane_length[k]) - start_s
+        acc = lane_length[k] - start_s
         ok = True
         while acc < length:
-            a, b = int(town.succ_offsets[lanes[-1]]), int(town.succ_offsets[lanes[-1] + 1])
+            a, b = succ_offsets[lanes[-1]], succ_offsets[lanes[-1] + 1]
             if b <= a or len(lanes) > 4 * n_lanes:
                 ok = False
                 break
-            nxt = int(town.succ[a + int(rng.integers(b - a))])
+            nxt = succ[a + int(rng.integers(b - a))]
             lanes.append(nxt)
-            acc += float(town.lane_length[nxt])
+            acc += lane_length[nxt]
         if ok:
             return route_from_lanes(town, lanes, start_s, length, spacing)
     raise SpawnError(

@@ -189,3 +189,66 @@ def test_keep_clear_rows_equal_the_list_form():
     want = np.asarray(head + [(q[0], q[1], 3.0) for q in b[:, :2]], np.float64)
     assert np.array_equal(_discs(head, b[:, :2], 3.0), want)
     assert _discs(head, np.zeros((0, 2)), 1.2).shape == (2, 3)
+
+
+def _reference_route(town, lanes, start_s, length, spacing):
+    # scenario.route_from_lanes before its numpy calls were trimmed (the oracle)
+    def resample(xy, step):
+        seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        n = max(2, int(math.floor(s[-1] / step)) + 1)
+        t = np.linspace(0.0, s[-1], n)
+        return np.stack([np.interp(t, s, xy[:, 0]), np.interp(t, s, xy[:, 1])], axis=1)
+
+    pieces = []
+    for k in lanes:
+        a, b = int(town.lane_offsets[k]), int(town.lane_offsets[k + 1])
+        pts = np.asarray(town.lane_xy[a:b], np.float64)
+        if pieces and np.linalg.norm(pieces[-1][-1] - pts[0]) < 1e-6:
+            pts = pts[1:]
+        pieces.append(pts)
+    xy = np.concatenate(pieces)
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    keep = (s >= start_s - 1e-9) & (s <= start_s + length + 1e-9)
+    idx = np.nonzero(keep)[0]
+    t0, t1 = start_s, min(start_s + length, s[-1])
+    p0 = [np.interp(t0, s, xy[:, 0]), np.interp(t0, s, xy[:, 1])]
+    p1 = [np.interp(t1, s, xy[:, 0]), np.interp(t1, s, xy[:, 1])]
+    cut = np.concatenate([[p0], xy[idx], [p1]])
+    cut = cut[np.concatenate([[True], np.linalg.norm(np.diff(cut, axis=0), axis=1) > 1e-6])]
+    pts = resample(cut, 1.0)
+    d = np.diff(pts, axis=0)
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    yaw = np.concatenate([yaw, yaw[-1:]])
+    total = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    n_sub = max(1, int(math.ceil(total / spacing - 1e-6)))
+    sg_s = np.minimum(np.arange(1, n_sub + 1) * spacing, total)
+    ps = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    subgoals = np.stack([np.interp(sg_s, ps, pts[:, 0]), np.interp(sg_s, ps, pts[:, 1])], axis=1)
+    return pts, yaw, subgoals, total
+
+
+def test_route_from_lanes_equals_the_reference_bit_for_bit():
+    from drlth.maps import load_town
+    from drlth.sim.scenario import route_from_lanes
+
+    rng = np.random.default_rng(11)
+    for name in ("Town01", "Town03", "Town07"):
+        town = load_town(name)
+        for _ in range(40):
+            lanes = [int(rng.integers(len(town.lane_length)))]
+            for _ in range(int(rng.integers(0, 6))):  # random successors (or any lane)
+                a, b = int(town.succ_offsets[lanes[-1]]), int(town.succ_offsets[lanes[-1] + 1])
+                nxt = (
+                    town.succ[rng.integers(a, b)] if b > a else rng.integers(len(town.lane_length))
+                )
+                lanes.append(int(nxt))
+            start_s = float(rng.uniform(0.0, float(town.lane_length[lanes[0]])))
+            length = float(rng.uniform(5.0, 300.0))
+            spacing = float(rng.choice([1.0, 7.5, 10.0]))
+            got = route_from_lanes(town, lanes, start_s, length, spacing)
+            pts, yaw, subgoals, total = _reference_route(town, lanes, start_s, length, spacing)
+            assert got.lanes == tuple(lanes) and got.length == total
+            for a, b in ((got.points, pts), (got.yaw, yaw), (got.subgoals, subgoals)):
+                assert a.dtype == b.dtype and np.array_equal(a, b)
