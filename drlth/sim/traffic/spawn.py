@@ -41,6 +41,10 @@ class LaneSpawn:
         return int(self.lane.shape[0])
 
 
+_VEHICLE_DEFAULTS = VehicleParams()  # frozen: one shared default
+_CYCLIST_DEFAULTS = CyclistParams()
+
+
 def _keep_clear_array(keep_clear: Any) -> np.ndarray:
     if isinstance(keep_clear, np.ndarray):
         kc = np.ascontiguousarray(keep_clear, dtype=np.float64)
@@ -91,11 +95,13 @@ def _py_min(a, b):
 @njit(cache=True)
 def _lane_candidate(
     lane, s, cyclist, radius, edge_margin, half_length,
-    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, kc,
+    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, kc, xs, ys, yaws, n, near, far,
 ):  # fmt: skip
-    """(free, x, y, yaw, d) of a draw (lane, s): its pose on the riding line (lateral
-    offset d, :func:`cyclist_offset` for cyclists, 0 for vehicles) and whether it is
-    clear of every keep-clear disc, with the arithmetic of the Python loop it replaced."""
+    """(status, x, y, yaw, d) of a draw (lane, s): its pose on the riding line (lateral
+    offset d, :func:`cyclist_offset` for cyclists, 0 for vehicles), with the arithmetic
+    of the Python loop it replaced, and whether it is free: status 1 when it touches a
+    keep-clear disc, else that of :func:`_gap_check` against the n agents placed so far
+    (0 free, 1 too close, 2 undecided)."""
     j = point_index(lane_offsets, lane_s, lane, s)
     x, y, yaw, w = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
     d = 0.0
@@ -106,8 +112,8 @@ def _lane_candidate(
     y += d * math.cos(yaw)
     for i in range(kc.shape[0]):
         if math.hypot(kc[i, 0] - x, kc[i, 1] - y) < kc[i, 2] + half_length:
-            return False, x, y, yaw, d
-    return True, x, y, yaw, d
+            return 1, x, y, yaw, d
+    return _gap_check(x, y, yaw, xs, ys, yaws, n, near, far), x, y, yaw, d
 
 
 @njit(cache=True)
@@ -180,12 +186,10 @@ def _spawn(
             lane = lanes[draw_lane(rng)]
             length = lane_length[lane]
             s = float(rng.uniform(half_length, length - half_length))
-            free, x, y, yaw, d = _lane_candidate(
-                lane, s, cyclist is not None, radius, edge_margin, half_length, *lane_arrays, kc
-            )
-            if not free:
-                continue
-            gap = _gap_check(x, y, yaw, xs, ys, yaws, k, near, far)
+            gap, x, y, yaw, d = _lane_candidate(
+                lane, s, cyclist is not None, radius, edge_margin, half_length,
+                *lane_arrays, kc, xs, ys, yaws, k, near, far,
+            )  # fmt: skip
             if gap == 2:  # the exact test, as it always was
                 gap = 0
                 for j in range(k):
@@ -237,7 +241,7 @@ def spawn_vehicles(
         r + half-length of (robot start, other agents).
     :raises SpawnError: when a vehicle cannot be placed in ``max_attempts`` draws.
     """
-    p = params or VehicleParams()
+    p = params or _VEHICLE_DEFAULTS
     return _spawn(
         LaneGraph.from_town(graph),
         rng,
@@ -275,7 +279,7 @@ def spawn_cyclists(
     Desired speeds are uniform in [speed_min, speed_max] (3-6 m/s by default).
     :raises SpawnError: when a cyclist cannot be placed in ``max_attempts`` draws.
     """
-    p = params or CyclistParams()
+    p = params or _CYCLIST_DEFAULTS
     return _spawn(
         LaneGraph.from_town(graph),
         rng,

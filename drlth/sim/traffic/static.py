@@ -200,10 +200,7 @@ def _static_candidate(
         off = 0.5 * lw + hw - barrier_intrusion
     cx = x - off * nx
     cy = y - off * ny
-    nu = max(int(math.ceil(2 * hl / (0.5 * res))), 1) + 1
-    nv = max(int(math.ceil(2 * hw / (0.5 * res))), 1) + 1
-    if not _box_cells_kernel(cx, cy, yaw, hl, hw, nu, nv, allowed, ox, oy, res):
-        return False, 0.0, 0.0, 0.0
+    # (the checks are pure, so their order does not change the outcome: cheapest first)
     for q in range(n_placed):
         if _boxes_overlap_kernel(
             cx, cy, yaw, hl, hw,
@@ -223,6 +220,10 @@ def _static_candidate(
             qy = cy + sa * lx + ca * ly
             if math.hypot(kc[i, 0] - qx, kc[i, 1] - qy) <= kc[i, 2]:
                 return False, 0.0, 0.0, 0.0
+    nu = max(int(math.ceil(2 * hl / (0.5 * res))), 1) + 1
+    nv = max(int(math.ceil(2 * hw / (0.5 * res))), 1) + 1
+    if not _box_cells_kernel(cx, cy, yaw, hl, hw, nu, nv, allowed, ox, oy, res):
+        return False, 0.0, 0.0, 0.0
     return True, cx, cy, yaw
 
 
