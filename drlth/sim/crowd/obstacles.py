@@ -131,27 +131,66 @@ def _raw_from_boxes(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """The kernel's raw vertex arrays of boxes only (what the general path of
     :func:`build_obstacles` builds from :func:`box_polygons`, with the same checks)."""
-    corners, used = _box_corners(static_box)
-    n_env = corners.shape[0]
+    boxes = np.asarray(static_box, dtype=np.float64)
+    if boxes.ndim != 3 or boxes.shape[2] != 5:
+        raise MapError(f"static_box must have shape (E, Ms, 5), got {boxes.shape}")
+    if not np.all(np.isfinite(boxes)):
+        raise MapError("static_box holds non-finite values")
+    n_env, n_box = boxes.shape[:2]
     if num_envs is not None and num_envs != n_env:
         raise MapError(f"num_envs={num_envs} but the obstacles cover {n_env} envs")
-    edges = np.roll(corners, -1, axis=2) - corners
-    zero = np.any(np.sum(edges * edges, axis=3) == 0.0, axis=2) & used  # [E, Ms]
-    if zero.any():
-        e, m = np.argwhere(zero)[0]
-        pid = int(np.count_nonzero(used[e, :m]))
-        raise MapError(f"obstacle polygon {pid} of env {int(e)} has a zero-length edge")
-    counts = np.count_nonzero(used, axis=1)
-    n_raw = 4 * int(counts.max(initial=0))
-    raw = np.zeros((n_env, max(n_raw, 1), 2), np.float32)
-    raw_poly = np.full((n_env, max(n_raw, 1)), -1, np.int32)
-    raw_count = (4 * counts).astype(np.int32)
-    for e in range(n_env):
-        k = int(raw_count[e])
-        if k:
-            raw[e, :k] = corners[e, used[e]].reshape(k, 2)
-            raw_poly[e, :k] = np.repeat(np.arange(k // 4, dtype=np.int32), 4)
+    yaw = boxes[..., 2]
+    raw = np.zeros((n_env, max(4 * n_box, 1), 2), np.float32)
+    raw_poly = np.full((n_env, max(4 * n_box, 1)), -1, np.int32)
+    raw_count = np.zeros(n_env, np.int32)
+    bad_env, bad_pid, n_raw = _raw_kernel(
+        boxes, np.cos(yaw), np.sin(yaw), _LOCAL, raw, raw_poly, raw_count
+    )
+    if bad_env >= 0:
+        raise MapError(f"obstacle polygon {bad_pid} of env {bad_env} has a zero-length edge")
     return raw, raw_poly, raw_count, n_raw
+
+
+@njit(cache=True)
+def _raw_kernel(boxes, c, s, local, raw, raw_poly, raw_count):
+    """Corners of the used boxes (the float64 arithmetic of :func:`box_polygons`, rounded
+    to float32) packed into raw / raw_poly / raw_count, and the zero-length-edge check of
+    the general path (float32 ``sum(edge * edge) == 0``).
+
+    :return: (env, polygon) of the first zero-length edge or (-1, -1), and n_raw (the
+        largest vertex count of an env).
+    """
+    n_raw = 0
+    for e in range(boxes.shape[0]):
+        k = 0
+        pid = 0
+        for m in range(boxes.shape[1]):
+            hl = boxes[e, m, 3]
+            hw = boxes[e, m, 4]
+            if hl <= 0.0 or hw <= 0.0:
+                continue
+            cx = boxes[e, m, 0]
+            cy = boxes[e, m, 1]
+            ce = c[e, m]
+            se = s[e, m]
+            for v in range(4):
+                lx = local[v, 0] * hl
+                ly = local[v, 1] * hw
+                raw[e, k + v, 0] = np.float32(cx + ce * lx - se * ly)
+                raw[e, k + v, 1] = np.float32(cy + se * lx + ce * ly)
+            for v in range(4):
+                w = (v + 1) % 4
+                ex = raw[e, k + w, 0] - raw[e, k + v, 0]
+                ey = raw[e, k + w, 1] - raw[e, k + v, 1]
+                if ex * ex + ey * ey == _ZERO:
+                    return e, pid, n_raw
+            for v in range(4):
+                raw_poly[e, k + v] = pid
+            k += 4
+            pid += 1
+        raw_count[e] = k
+        n_raw = max(n_raw, k)
+    return -1, -1, n_raw
 
 
 def build_obstacles(

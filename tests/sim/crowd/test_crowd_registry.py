@@ -184,3 +184,21 @@ def test_boxes_only_fast_path_errors_match_the_general_builder():
         assert str(fast.value) == str(slow.value)
     with pytest.raises(MapError, match="num_envs=3 but the obstacles cover 2 envs"):
         build_obstacles(boxes[:, :1], num_envs=3)
+
+
+def test_boxes_only_fast_path_checks_edges_in_float32():
+    # edges of 2e-30 m: float32 squares underflow to 0, so the general path calls them
+    # zero-length (float64 squares would not)
+    boxes = np.array([[[0.0, 0.0, 0.0, 1.0, 1e-30]]])
+    with pytest.raises(MapError) as fast:
+        build_obstacles(boxes)
+    with pytest.raises(MapError) as slow:
+        build_obstacles(boxes, polygons=[[]])
+    assert (
+        str(fast.value) == str(slow.value) == "obstacle polygon 0 of env 0 has a zero-length edge"
+    )
+    ok = np.array([[[0.0, 0.0, 0.0, 1.0, 1e-15]]])  # squares 4e-30: still > 0 in float32
+    for name in ("count", "point"):
+        assert np.array_equal(
+            getattr(build_obstacles(ok), name), getattr(build_obstacles(ok, polygons=[[]]), name)
+        )
