@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 
 from drlth.errors import ConfigError, SpawnError
 
@@ -163,14 +164,56 @@ class Route:
     length: float
 
 
-def _seg_lengths(xy: np.ndarray) -> np.ndarray:
-    # np.linalg.norm(np.diff(xy, axis=0), axis=1), the same operations without the wrappers
-    d = xy[1:] - xy[:-1]
-    return np.sqrt(np.add.reduce(d * d, axis=1))
+@njit(cache=True)
+def _segs(xy):
+    """Segment lengths [n-1] and arc length [n] of a polyline [n, 2]: bit for bit
+    ``np.linalg.norm(np.diff(xy, axis=0), axis=1)`` and ``[0, *cumsum(...)]``."""
+    n = xy.shape[0]
+    seg = np.empty(max(n - 1, 0))
+    s = np.empty(n)
+    if n:
+        s[0] = 0.0
+    for i in range(1, n):
+        dx = xy[i, 0] - xy[i - 1, 0]
+        dy = xy[i, 1] - xy[i - 1, 1]
+        seg[i - 1] = math.sqrt(dx * dx + dy * dy)
+        s[i] = s[i - 1] + seg[i - 1]
+    return seg, s
+
+
+@njit(cache=True)
+def _cut(xy, s, lo, hi, p0x, p0y, p1x, p1y):
+    """[p0, the points of xy with lo <= s <= hi, p1] without the points closer than
+    1e-6 m to the one before them (the first point stays)."""
+    m = 0
+    for i in range(xy.shape[0]):
+        if s[i] >= lo and s[i] <= hi:
+            m += 1
+    cut = np.empty((m + 2, 2))
+    cut[0, 0] = p0x
+    cut[0, 1] = p0y
+    k = 1
+    for i in range(xy.shape[0]):
+        if s[i] >= lo and s[i] <= hi:
+            cut[k, 0] = xy[i, 0]
+            cut[k, 1] = xy[i, 1]
+            k += 1
+    cut[k, 0] = p1x
+    cut[k, 1] = p1y
+    out = np.empty((m + 2, 2))
+    out[0] = cut[0]
+    n = 1
+    for i in range(1, m + 2):
+        dx = cut[i, 0] - cut[i - 1, 0]
+        dy = cut[i, 1] - cut[i - 1, 1]
+        if math.sqrt(dx * dx + dy * dy) > 1e-6:
+            out[n] = cut[i]
+            n += 1
+    return out[:n]
 
 
 def _resample(xy: np.ndarray, step: float) -> np.ndarray:
-    s = np.concatenate([[0.0], np.cumsum(_seg_lengths(xy))])
+    s = _segs(xy)[1]
     n = max(2, int(math.floor(s[-1] / step)) + 1)
     t = np.linspace(0.0, s[-1], n)
     return np.stack([np.interp(t, s, xy[:, 0]), np.interp(t, s, xy[:, 1])], axis=1)
@@ -232,27 +275,18 @@ def route_from_lanes(
         pieces.append(lane_xy[a:b])
         prev = k
     xy = np.concatenate(pieces)
-    s = np.concatenate([[0.0], np.cumsum(_seg_lengths(xy))])
-    keep = (s >= start_s - 1e-9) & (s <= start_s + length + 1e-9)
+    s = _segs(xy)[1]
     t0, t1 = start_s, min(start_s + length, s[-1])
     px, py = np.interp([t0, t1], s, xy[:, 0]), np.interp([t0, t1], s, xy[:, 1])
-    mid = xy[keep]
-    cut = np.empty((len(mid) + 2, 2))
-    cut[0] = px[0], py[0]
-    cut[1:-1] = mid
-    cut[-1] = px[1], py[1]
-    step = np.empty(len(cut), bool)
-    step[0] = True
-    step[1:] = _seg_lengths(cut) > 1e-6
-    pts = _resample(cut[step], 1.0)
+    cut = _cut(xy, s, start_s - 1e-9, start_s + length + 1e-9, px[0], py[0], px[1], py[1])
+    pts = _resample(cut, 1.0)
     d = pts[1:] - pts[:-1]
     yaw = np.arctan2(d[:, 1], d[:, 0])
     yaw = np.concatenate([yaw, yaw[-1:]])
-    seg = np.sqrt(np.add.reduce(d * d, axis=1))
+    seg, ps = _segs(pts)
     total = float(np.sum(seg))
     n_sub = max(1, int(math.ceil(total / spacing - 1e-6)))
     sg_s = np.minimum(np.arange(1, n_sub + 1) * spacing, total)
-    ps = np.concatenate([[0.0], np.cumsum(seg)])
     subgoals = np.stack([np.interp(sg_s, ps, pts[:, 0]), np.interp(sg_s, ps, pts[:, 1])], axis=1)
     return Route(tuple(int(k) for k in lanes), pts, yaw, subgoals, total)
 

@@ -252,3 +252,17 @@ def test_route_from_lanes_equals_the_reference_bit_for_bit():
             assert got.lanes == tuple(lanes) and got.length == total
             for a, b in ((got.points, pts), (got.yaw, yaw), (got.subgoals, subgoals)):
                 assert a.dtype == b.dtype and np.array_equal(a, b)
+
+
+def test_segs_kernel_equals_norm_and_cumsum():
+    from drlth.sim.scenario import _segs
+
+    rng = np.random.default_rng(12)
+    for n in (1, 2, 3, 50, 400):
+        xy = np.cumsum(rng.uniform(-1, 1, (n, 2)), axis=0) * rng.uniform(1e-3, 1e3)
+        if n > 3:
+            xy[2] = xy[1]  # a repeated point: a zero-length segment
+        seg, s = _segs(xy)
+        want = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        assert np.array_equal(seg, want)
+        assert np.array_equal(s, np.concatenate([[0.0], np.cumsum(want)]))
