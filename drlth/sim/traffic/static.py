@@ -120,12 +120,21 @@ def _box_cells_kernel(cx, cy, yaw, hl, hw, nu, nv, allowed, ox, oy, res):
     c = math.cos(yaw)
     s = math.sin(yaw)
     ny, nx = allowed.shape
+    # x = cx + c * u - s * v evaluates as (cx + c * u) - s * v: the terms of u and of v
+    # are computed once (the same products and sums, in the same order)
+    sv = np.empty(nv)
+    cv = np.empty(nv)
+    for j in range(nv):
+        v = _linspace_at(-hw, hw, nv, j)
+        sv[j] = s * v
+        cv[j] = c * v
     for i in range(nu):
         u = _linspace_at(-hl, hl, nu, i)
+        xu = cx + c * u
+        yu = cy + s * u
         for j in range(nv):
-            v = _linspace_at(-hw, hw, nv, j)
-            x = cx + c * u - s * v
-            y = cy + s * u + c * v
+            x = xu - sv[j]
+            y = yu + cv[j]
             col = math.floor((x - ox) / res)
             row = math.floor((y - oy) / res)
             if col < 0 or row < 0 or col >= nx or row >= ny:

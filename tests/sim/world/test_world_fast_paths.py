@@ -266,3 +266,24 @@ def test_segs_kernel_equals_norm_and_cumsum():
         want = np.linalg.norm(np.diff(xy, axis=0), axis=1)
         assert np.array_equal(seg, want)
         assert np.array_equal(s, np.concatenate([[0.0], np.cumsum(want)]))
+
+
+def test_box_cells_kernel_on_cell_boundaries():
+    # samples exactly on cell edges (grid-aligned boxes, yaw 0 or a right angle) next to a
+    # single disallowed cell: catches a sample grid that is off by one sample or one cell
+    # (the kernel's bit-exactness rests on doing the reference's operations in its order)
+    rng = np.random.default_rng(8)
+    origin, res = np.array([0.0, 0.0]), 0.25
+    outcomes = set()
+    for _ in range(1500):
+        allowed = np.ones((40, 40), bool)
+        allowed[rng.integers(10, 30), rng.integers(10, 30)] = False
+        yaw = float(rng.choice([0.0, np.pi / 2, np.pi, -np.pi / 2, rng.uniform(-4, 4)]))
+        box = np.array(
+            [0.125 * rng.integers(30, 50), 0.125 * rng.integers(30, 50), yaw]
+            + [0.125 * rng.integers(1, 12), 0.125 * rng.integers(1, 6)]
+        )
+        got = _box_cells_ok(box, allowed, origin, res)
+        assert got == _box_cells_reference(box, allowed, origin, res)
+        outcomes.add(got)
+    assert outcomes == {True, False}
