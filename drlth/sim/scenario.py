@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 
 from drlth.errors import ConfigError, SpawnError
 
@@ -163,43 +164,129 @@ class Route:
     length: float
 
 
+@njit(cache=True)
+def _segs(xy):
+    """Segment lengths [n-1] and arc length [n] of a polyline [n, 2]: bit for bit
+    ``np.linalg.norm(np.diff(xy, axis=0), axis=1)`` and ``[0, *cumsum(...)]``."""
+    n = xy.shape[0]
+    seg = np.empty(max(n - 1, 0))
+    s = np.empty(n)
+    if n:
+        s[0] = 0.0
+    for i in range(1, n):
+        dx = xy[i, 0] - xy[i - 1, 0]
+        dy = xy[i, 1] - xy[i - 1, 1]
+        seg[i - 1] = math.sqrt(dx * dx + dy * dy)
+        s[i] = s[i - 1] + seg[i - 1]
+    return seg, s
+
+
+@njit(cache=True)
+def _cut(xy, s, lo, hi, p0x, p0y, p1x, p1y):
+    """[p0, the points of xy with lo <= s <= hi, p1] without the points closer than
+    1e-6 m to the one before them (the first point stays)."""
+    m = 0
+    for i in range(xy.shape[0]):
+        if s[i] >= lo and s[i] <= hi:
+            m += 1
+    cut = np.empty((m + 2, 2))
+    cut[0, 0] = p0x
+    cut[0, 1] = p0y
+    k = 1
+    for i in range(xy.shape[0]):
+        if s[i] >= lo and s[i] <= hi:
+            cut[k, 0] = xy[i, 0]
+            cut[k, 1] = xy[i, 1]
+            k += 1
+    cut[k, 0] = p1x
+    cut[k, 1] = p1y
+    out = np.empty((m + 2, 2))
+    out[0] = cut[0]
+    n = 1
+    for i in range(1, m + 2):
+        dx = cut[i, 0] - cut[i - 1, 0]
+        dy = cut[i, 1] - cut[i - 1, 1]
+        if math.sqrt(dx * dx + dy * dy) > 1e-6:
+            out[n] = cut[i]
+            n += 1
+    return out[:n]
+
+
 def _resample(xy: np.ndarray, step: float) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = _segs(xy)[1]
     n = max(2, int(math.floor(s[-1] / step)) + 1)
     t = np.linspace(0.0, s[-1], n)
     return np.stack([np.interp(t, s, xy[:, 0]), np.interp(t, s, xy[:, 1])], axis=1)
+
+
+@dataclass(frozen=True)
+class _RouteTables:
+    """What route sampling reads of a town, as lists and float64 arrays (built once)."""
+
+    starts: np.ndarray  # lanes a route may start on
+    lane_length: list
+    lane_offsets: list
+    succ_offsets: list
+    succ: list
+    lane_xy: np.ndarray  # float64 [P, 2]
+    joins: dict  # (lane, next lane) -> the next lane's first point repeats the lane's last
+
+
+_ROUTE_TABLES: dict[int, tuple[object, _RouteTables]] = {}
+
+
+def _route_tables(town) -> _RouteTables:
+    hit = _ROUTE_TABLES.get(id(town))
+    if hit is not None and hit[0] is town:
+        return hit[1]
+    lane_length = np.asarray(town.lane_length)
+    tables = _RouteTables(
+        starts=np.nonzero(~np.asarray(town.lane_in_junction) & (lane_length > 5.0))[0],
+        lane_length=lane_length.tolist(),
+        lane_offsets=np.asarray(town.lane_offsets).tolist(),
+        succ_offsets=np.asarray(town.succ_offsets).tolist(),
+        succ=np.asarray(town.succ).tolist(),
+        lane_xy=np.asarray(town.lane_xy, np.float64),
+        joins={},
+    )
+    if len(_ROUTE_TABLES) >= 8:
+        _ROUTE_TABLES.clear()
+    _ROUTE_TABLES[id(town)] = (town, tables)
+    return tables
 
 
 def route_from_lanes(
     town, lanes: list[int], start_s: float, length: float, spacing: float
 ) -> Route:
     """Cut a route of ``length`` metres starting at ``start_s`` on ``lanes[0]``."""
+    tab = _route_tables(town)
+    offsets, lane_xy, joins = tab.lane_offsets, tab.lane_xy, tab.joins
     pieces = []
+    prev = None
     for k in lanes:
-        a, b = int(town.lane_offsets[k]), int(town.lane_offsets[k + 1])
-        pts = np.asarray(town.lane_xy[a:b], np.float64)
-        if pieces and np.linalg.norm(pieces[-1][-1] - pts[0]) < 1e-6:
-            pts = pts[1:]
-        pieces.append(pts)
+        a, b = offsets[k], offsets[k + 1]
+        if prev is not None:
+            dup = joins.get((prev, k))
+            if dup is None:
+                last = lane_xy[offsets[prev + 1] - 1]
+                dup = joins[(prev, k)] = bool(np.linalg.norm(last - lane_xy[a]) < 1e-6)
+            if dup:
+                a += 1
+        pieces.append(lane_xy[a:b])
+        prev = k
     xy = np.concatenate(pieces)
-    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    keep = (s >= start_s - 1e-9) & (s <= start_s + length + 1e-9)
-    idx = np.nonzero(keep)[0]
+    s = _segs(xy)[1]
     t0, t1 = start_s, min(start_s + length, s[-1])
-    p0 = [np.interp(t0, s, xy[:, 0]), np.interp(t0, s, xy[:, 1])]
-    p1 = [np.interp(t1, s, xy[:, 0]), np.interp(t1, s, xy[:, 1])]
-    cut = np.concatenate([[p0], xy[idx], [p1]])
-    cut = cut[np.concatenate([[True], np.linalg.norm(np.diff(cut, axis=0), axis=1) > 1e-6])]
+    px, py = np.interp([t0, t1], s, xy[:, 0]), np.interp([t0, t1], s, xy[:, 1])
+    cut = _cut(xy, s, start_s - 1e-9, start_s + length + 1e-9, px[0], py[0], px[1], py[1])
     pts = _resample(cut, 1.0)
-    d = np.diff(pts, axis=0)
+    d = pts[1:] - pts[:-1]
     yaw = np.arctan2(d[:, 1], d[:, 0])
     yaw = np.concatenate([yaw, yaw[-1:]])
-    total = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    seg, ps = _segs(pts)
+    total = float(np.sum(seg))
     n_sub = max(1, int(math.ceil(total / spacing - 1e-6)))
     sg_s = np.minimum(np.arange(1, n_sub + 1) * spacing, total)
-    ps = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     subgoals = np.stack([np.interp(sg_s, ps, pts[:, 0]), np.interp(sg_s, ps, pts[:, 1])], axis=1)
     return Route(tuple(int(k) for k in lanes), pts, yaw, subgoals, total)
 
@@ -212,26 +299,30 @@ def sample_route(
     Starts on a lane outside junctions, follows random successors.
     :raises SpawnError: when no route of that length is found in ``max_attempts``.
     """
-    n_lanes = len(town.lane_length)
-    starts = np.nonzero(~np.asarray(town.lane_in_junction) & (np.asarray(town.lane_length) > 5.0))[
-        0
-    ]
+    tab = _route_tables(town)
+    n_lanes = len(tab.lane_length)
+    starts, lane_length, succ_offsets, succ = (
+        tab.starts,
+        tab.lane_length,
+        tab.succ_offsets,
+        tab.succ,
+    )
     if len(starts) == 0:
         raise SpawnError(f"map {town.name} has no lane outside junctions to start a route on")
     for _ in range(max_attempts):
         k = int(rng.choice(starts))
-        start_s = float(rng.uniform(0.0, max(0.0, float(town.lane_length[k]) - 5.0)))
+        start_s = float(rng.uniform(0.0, max(0.0, lane_length[k] - 5.0)))
         lanes = [k]
-        acc = float(town.lane_length[k]) - start_s
+        acc = lane_length[k] - start_s
         ok = True
         while acc < length:
-            a, b = int(town.succ_offsets[lanes[-1]]), int(town.succ_offsets[lanes[-1] + 1])
+            a, b = succ_offsets[lanes[-1]], succ_offsets[lanes[-1] + 1]
             if b <= a or len(lanes) > 4 * n_lanes:
                 ok = False
                 break
-            nxt = int(town.succ[a + int(rng.integers(b - a))])
+            nxt = succ[a + int(rng.integers(b - a))]
             lanes.append(nxt)
-            acc += float(town.lane_length[nxt])
+            acc += lane_length[nxt]
         if ok:
             return route_from_lanes(town, lanes, start_s, length, spacing)
     raise SpawnError(

@@ -89,6 +89,29 @@ def empty_obstacles(num_envs: int) -> ObstacleSet:
     )  # fmt: skip
 
 
+_LOCAL = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0]])  # box corners [4, 2]
+
+
+def _box_corners(static_box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Corners float32 [E, Ms, 4, 2] of every box slot and the used slots bool [E, Ms].
+
+    The arithmetic of :func:`box_polygons` (float64, then rounded to float32), on all
+    boxes at once.
+    """
+    boxes = np.asarray(static_box, dtype=np.float64)
+    if boxes.ndim != 3 or boxes.shape[2] != 5:
+        raise MapError(f"static_box must have shape (E, Ms, 5), got {boxes.shape}")
+    if not np.all(np.isfinite(boxes)):
+        raise MapError("static_box holds non-finite values")
+    hl, hw = boxes[..., 3:4], boxes[..., 4:5]  # [E, Ms, 1]
+    used = (boxes[..., 3] > 0.0) & (boxes[..., 4] > 0.0)
+    c, s = np.cos(boxes[..., 2:3]), np.sin(boxes[..., 2:3])
+    lx, ly = _LOCAL[:, 0] * hl, _LOCAL[:, 1] * hw  # [E, Ms, 4] box frame
+    x = boxes[..., 0:1] + c * lx - s * ly
+    y = boxes[..., 1:2] + s * lx + c * ly
+    return np.stack([x, y], axis=-1).astype(np.float32), used
+
+
 def box_polygons(static_box: np.ndarray) -> list[list[np.ndarray]]:
     """Corners of oriented boxes, counter-clockwise, as RVO2 polygons.
 
@@ -97,24 +120,77 @@ def box_polygons(static_box: np.ndarray) -> list[list[np.ndarray]]:
     :return: per env, a list of float32 [4, 2] corner arrays (front-right,
         front-left, rear-left, rear-right in the box frame: counter-clockwise).
     """
+    corners, used = _box_corners(static_box)
+    return [
+        [corners[e, m].copy() for m in np.flatnonzero(used[e])] for e in range(corners.shape[0])
+    ]
+
+
+def _raw_from_boxes(
+    static_box: np.ndarray, num_envs: int | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The kernel's raw vertex arrays of boxes only (what the general path of
+    :func:`build_obstacles` builds from :func:`box_polygons`, with the same checks)."""
     boxes = np.asarray(static_box, dtype=np.float64)
     if boxes.ndim != 3 or boxes.shape[2] != 5:
         raise MapError(f"static_box must have shape (E, Ms, 5), got {boxes.shape}")
     if not np.all(np.isfinite(boxes)):
         raise MapError("static_box holds non-finite values")
-    local = np.array([[1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [-1.0, -1.0]])  # [4, 2]
-    out: list[list[np.ndarray]] = []
-    for env in boxes:
-        polys = []
-        for cx, cy, yaw, hl, hw in env:
+    n_env, n_box = boxes.shape[:2]
+    if num_envs is not None and num_envs != n_env:
+        raise MapError(f"num_envs={num_envs} but the obstacles cover {n_env} envs")
+    yaw = boxes[..., 2]
+    raw = np.zeros((n_env, max(4 * n_box, 1), 2), np.float32)
+    raw_poly = np.full((n_env, max(4 * n_box, 1)), -1, np.int32)
+    raw_count = np.zeros(n_env, np.int32)
+    bad_env, bad_pid, n_raw = _raw_kernel(
+        boxes, np.cos(yaw), np.sin(yaw), _LOCAL, raw, raw_poly, raw_count
+    )
+    if bad_env >= 0:
+        raise MapError(f"obstacle polygon {bad_pid} of env {bad_env} has a zero-length edge")
+    return raw, raw_poly, raw_count, n_raw
+
+
+@njit(cache=True)
+def _raw_kernel(boxes, c, s, local, raw, raw_poly, raw_count):
+    """Corners of the used boxes (the float64 arithmetic of :func:`box_polygons`, rounded
+    to float32) packed into raw / raw_poly / raw_count, and the zero-length-edge check of
+    the general path (float32 ``sum(edge * edge) == 0``).
+
+    :return: (env, polygon) of the first zero-length edge or (-1, -1), and n_raw (the
+        largest vertex count of an env).
+    """
+    n_raw = 0
+    for e in range(boxes.shape[0]):
+        k = 0
+        pid = 0
+        for m in range(boxes.shape[1]):
+            hl = boxes[e, m, 3]
+            hw = boxes[e, m, 4]
             if hl <= 0.0 or hw <= 0.0:
                 continue
-            c, s = np.cos(yaw), np.sin(yaw)
-            lx, ly = local[:, 0] * hl, local[:, 1] * hw  # [4] box frame
-            xy = np.stack([cx + c * lx - s * ly, cy + s * lx + c * ly], axis=1)  # [4, 2]
-            polys.append(xy.astype(np.float32))
-        out.append(polys)
-    return out
+            cx = boxes[e, m, 0]
+            cy = boxes[e, m, 1]
+            ce = c[e, m]
+            se = s[e, m]
+            for v in range(4):
+                lx = local[v, 0] * hl
+                ly = local[v, 1] * hw
+                raw[e, k + v, 0] = np.float32(cx + ce * lx - se * ly)
+                raw[e, k + v, 1] = np.float32(cy + se * lx + ce * ly)
+            for v in range(4):
+                w = (v + 1) % 4
+                ex = raw[e, k + w, 0] - raw[e, k + v, 0]
+                ey = raw[e, k + w, 1] - raw[e, k + v, 1]
+                if ex * ex + ey * ey == _ZERO:
+                    return e, pid, n_raw
+            for v in range(4):
+                raw_poly[e, k + v] = pid
+            k += 4
+            pid += 1
+        raw_count[e] = k
+        n_raw = max(n_raw, k)
+    return -1, -1, n_raw
 
 
 def build_obstacles(
@@ -136,6 +212,9 @@ def build_obstacles(
     :raises MapError: malformed boxes or polygons (wrong shape, NaN, < 2 vertices,
         zero-length edge), or inputs that disagree on E.
     """
+    if static_box is not None and polygons is None:
+        # boxes only (every episode reset): the same arrays without per-polygon Python
+        return _build_raw(*_raw_from_boxes(static_box, num_envs))
     per_env: list[list[np.ndarray]] | None = None
     if static_box is not None:
         per_env = box_polygons(static_box)
@@ -177,6 +256,13 @@ def build_obstacles(
             raw_poly[e, k : k + len(poly)] = pid
             k += len(poly)
         raw_count[e] = k
+    return _build_raw(raw, raw_poly, raw_count, n_raw)
+
+
+def _build_raw(
+    raw: np.ndarray, raw_poly: np.ndarray, raw_count: np.ndarray, n_raw: int
+) -> ObstacleSet:
+    n_env = raw.shape[0]
     # Cuts add vertices; the worst case is quadratic, so grow on overflow.
     cap = max(8, 4 * n_raw + 16)
     while True:

@@ -167,3 +167,192 @@ def test_spawn_vehicles_spacing_and_errors():
     assert np.all(np.hypot(sp.pos[:, 0] - 60.0, sp.pos[:, 1]) >= 20.0 + 2.25)
     with pytest.raises(SpawnError, match=r"vehicle \d+ of 40"):
         spawn_vehicles(g, np.random.default_rng(0), 40, min_gap=10.0, max_attempts=100)
+
+
+def _reference_candidate(graph, surface, allowed, origin, res, p, lane, s, parked, placed, kc):
+    """The numpy checks of one draw as place_static_obstacles made them before
+    they moved into the Numba helper ``_static_candidate`` (the oracle)."""
+    from drlth.sim.traffic.static import _box_cells_ok
+
+    hl, hw = (0.5 * p.parked_length, 0.5 * p.parked_width) if parked else (
+        0.5 * p.barrier_length, 0.5 * p.barrier_width)  # fmt: skip
+    x, y, yaw, lw = graph.pose(lane, s)
+    nx, ny = -math.sin(yaw), math.cos(yaw)
+    edge = 0.5 * lw + 0.5
+    col = int(math.floor((x - edge * nx - origin[0]) / res))
+    row = int(math.floor((y - edge * ny - origin[1]) / res))
+    if 0 <= row < surface.shape[0] and 0 <= col < surface.shape[1]:
+        if surface[row, col] in (DRIVING, JUNCTION):
+            return None
+    off = p.lane_clearance + hw if parked else 0.5 * lw + hw - p.barrier_intrusion
+    box = np.array([x - off * nx, y - off * ny, yaw, hl, hw])
+    if not _box_cells_ok(box, allowed, origin, res):
+        return None
+    if any(boxes_overlap(box, q, 0.5 * p.spacing) for q in placed):
+        return None
+    if kc.shape[0]:
+        ca, sa = math.cos(yaw), math.sin(yaw)
+        dx, dy = kc[:, 0] - box[0], kc[:, 1] - box[1]
+        lx = np.clip(ca * dx + sa * dy, -hl, hl)
+        ly = np.clip(-sa * dx + ca * dy, -hw, hw)
+        qx = box[0] + ca * lx - sa * ly
+        qy = box[1] + sa * lx + ca * ly
+        if np.any(np.hypot(kc[:, 0] - qx, kc[:, 1] - qy) <= kc[:, 2]):
+            return None
+    return box
+
+
+def test_static_candidate_kernel_matches_the_numpy_checks():
+    from drlth.maps import load_town
+    from drlth.sim.traffic.static import _static_candidate, _town_tables
+
+    town = load_town("Town02")
+    surface = np.asarray(town.surface)
+    graph, allowed, _ = _town_tables(town, surface)
+    origin = np.asarray(town.origin, np.float64)
+    res = float(town.resolution)
+    p = StaticParams()
+    rng = np.random.default_rng(5)
+    placed = np.zeros((40, 5))
+    n_placed = 0
+    hits = 0
+    for _ in range(3000):
+        lane = int(rng.integers(graph.n_lanes))
+        s = float(rng.uniform(-1.0, float(graph.lane_length[lane]) + 1.0))
+        parked = bool(rng.random() < 0.6)
+        nk = int(rng.integers(0, 6))
+        kc = np.c_[rng.uniform(-100, 200, (nk, 2)), rng.uniform(0, 20, nk)].reshape(-1, 3)
+        want = _reference_candidate(
+            graph, surface, allowed, origin, res, p, lane, s, parked, placed[:n_placed], kc
+        )
+        hl, hw = (0.5 * p.parked_length, 0.5 * p.parked_width) if parked else (
+            0.5 * p.barrier_length, 0.5 * p.barrier_width)  # fmt: skip
+        ok, cx, cy, yaw = _static_candidate(
+            lane, s, parked, hl, hw, p.lane_clearance, p.barrier_intrusion, 0.5 * p.spacing,
+            graph.lane_offsets, graph.lane_xy, graph.lane_s, graph.lane_yaw, graph.lane_width,
+            surface, allowed, float(origin[0]), float(origin[1]), res, placed, n_placed, kc,
+        )  # fmt: skip
+        assert ok == (want is not None)
+        if ok:
+            hits += 1
+            assert (cx, cy, yaw) == (want[0], want[1], want[2])  # bit for bit
+            if n_placed < placed.shape[0]:
+                placed[n_placed] = want
+                n_placed += 1
+    assert hits > 50  # both outcomes exercised
+
+
+def test_boxes_overlap_kernel_matches_boxes_overlap():
+    from drlth.sim.traffic.static import _boxes_overlap_kernel
+
+    rng = np.random.default_rng(2)
+    both = [0, 0]
+    for _ in range(4000):
+        a = np.r_[rng.uniform(-5, 5, 2), rng.uniform(-4, 4), rng.uniform(0.1, 3, 2)]
+        b = np.r_[rng.uniform(-5, 5, 2), rng.uniform(-4, 4), rng.uniform(0.1, 3, 2)]
+        inflate = float(rng.uniform(0, 0.5))
+        want = boxes_overlap(a, b, inflate)
+        assert _boxes_overlap_kernel(*a, *b, inflate) == want
+        both[int(want)] += 1
+    assert min(both) > 100
+
+
+def _reference_spawn(graph, rng, n, half_length, min_gap, vrange, offset_fn, keep_clear):
+    # spawn._spawn before its per-draw checks moved into Numba (the oracle)
+    from drlth.sim.rng import WeightedDraw
+
+    lanes = np.flatnonzero((graph.lane_length >= 2.0 * half_length + 0.5) & ~graph.lane_in_junction)
+    kc = np.asarray(list(keep_clear), dtype=np.float64).reshape(-1, 3)
+    weights = graph.lane_length[lanes].astype(np.float64)
+    weights /= weights.sum()
+    draw_lane = WeightedDraw(weights)
+    out = []
+    for _k in range(n):
+        for _ in range(200):
+            lane = int(lanes[draw_lane(rng)])
+            length = float(graph.lane_length[lane])
+            s = float(rng.uniform(half_length, length - half_length))
+            x, y, yaw, w = graph.pose(lane, s)
+            d = offset_fn(w)
+            x -= d * math.sin(yaw)
+            y += d * math.cos(yaw)
+            if kc.shape[0] and np.any(
+                np.hypot(kc[:, 0] - x, kc[:, 1] - y) < kc[:, 2] + half_length
+            ):
+                continue
+            ok = True
+            for _lane, _s, xj, yj, yawj, _d in out:
+                dist = math.hypot(xj - x, yj - y)
+                aligned = math.cos(yawj - yaw) > 0.5
+                if dist < 2.0 * half_length + 0.5 or (
+                    aligned and dist < min_gap + 2.0 * half_length
+                ):
+                    ok = False
+                    break
+            if ok:
+                break
+        else:
+            raise SpawnError("full")
+        out.append((lane, s, x, y, yaw, d))
+    vdes = rng.uniform(vrange[0], vrange[1], n).astype(np.float32)
+    return out, vdes
+
+
+@pytest.mark.parametrize("kind", ["vehicle", "cyclist"])
+def test_spawn_matches_the_python_loop_bit_for_bit(kind):
+    from drlth.maps import load_town
+    from drlth.sim.traffic import CyclistParams, VehicleParams, cyclist_offset, spawn_cyclists
+
+    graph = LaneGraph.from_town(load_town("Town03"))
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        kc = [tuple(v) for v in np.c_[rng.uniform(-150, 150, (6, 2)), rng.uniform(1, 30, 6)]]
+        n, gap = int(rng.integers(1, 25)), float(rng.uniform(2, 12))
+        r1, r2 = np.random.default_rng(seed + 100), np.random.default_rng(seed + 100)
+        if kind == "vehicle":
+            p = VehicleParams()
+            got = spawn_vehicles(graph, r1, n, min_gap=gap, keep_clear=kc)
+            want, vdes = _reference_spawn(
+                graph, r2, n, 0.5 * p.length, gap, (p.vdes_min, p.vdes_max), lambda w: 0.0, kc
+            )
+        else:
+            p = CyclistParams()
+            got = spawn_cyclists(graph, r1, n, min_gap=gap, keep_clear=np.array(kc))
+            want, vdes = _reference_spawn(
+                graph, r2, n, p.radius, gap, (p.speed_min, p.speed_max),
+                lambda w, p=p: cyclist_offset(w, p), kc,
+            )  # fmt: skip
+        lane, s, x, y, yaw, d = (np.array(c) for c in zip(*want))
+        assert np.array_equal(got.lane, lane) and np.array_equal(got.s, s.astype(np.float32))
+        assert np.array_equal(got.pos, np.c_[x, y].astype(np.float32))
+        assert np.array_equal(got.yaw, yaw.astype(np.float32))
+        assert np.array_equal(got.d, d.astype(np.float32)) and np.array_equal(got.vdes, vdes)
+        assert r1.bit_generator.state == r2.bit_generator.state
+
+
+def test_gap_check_is_exact_or_undecided():
+    from drlth.sim.traffic.spawn import _gap_check
+
+    rng = np.random.default_rng(9)
+    near, far = 5.0, 14.5
+    undecided = 0
+    for _ in range(3000):
+        n = int(rng.integers(1, 6))
+        x, y, yaw = (float(v) for v in rng.uniform(-50, 50, 3))
+        ang = rng.uniform(-np.pi, np.pi, n)
+        # distances at, just around and away from both thresholds
+        dist = rng.choice(
+            [near, far, np.nextafter(near, 0), np.nextafter(far, 99), 3.0, 9.0, 20.0], n
+        )
+        xs, ys = x + dist * np.cos(ang), y + dist * np.sin(ang)
+        yaws = rng.uniform(-4, 4, n)
+        want = 0
+        for j in range(n):
+            dj = math.hypot(xs[j] - x, ys[j] - y)
+            if dj < near or (math.cos(yaws[j] - yaw) > 0.5 and dj < far):
+                want = 1
+                break
+        got = _gap_check(x, y, yaw, xs, ys, yaws, n, near, far)
+        assert got == want or got == 2
+        undecided += got == 2
+    assert 0 < undecided < 1500

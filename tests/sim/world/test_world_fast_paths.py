@@ -127,3 +127,163 @@ def test_pack_primitives_kernel_equals_the_array_code():
     boxes[:, Mv:, 5] = w.static_height
     np.testing.assert_array_equal(w.discs, discs)
     np.testing.assert_array_equal(w.boxes, boxes)
+
+
+def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
+    from drlth.sim.world import _ped_spot_free
+
+    env = make_vec("DRLTH/Town02-Task2-v0", 2, history=1)
+    env.reset(seed=1)
+    w = env.core.world
+    route = w.routes[0]
+    pts, yaw = route.points, route.yaw
+    normals = np.ascontiguousarray(np.stack([-np.sin(yaw), np.cos(yaw)], axis=1))
+    ptl, nl = pts.tolist(), normals.tolist()
+    s0, s1 = (float(v) for v in pts[0])
+    statics = np.ascontiguousarray(w.static_box[0, w.static_active[0]])
+    veh_pos, veh_active = w.traffic.veh_pos[0], w.traffic.veh_active[0]
+    rng = np.random.default_rng(3)
+    placed = np.zeros((40, 3))
+    n = 0
+    outcomes = [0, 0]
+    for _ in range(3000):
+        k = int(rng.integers(len(pts)))
+        r = float(rng.uniform(0.25, 0.35))
+        if rng.random() < 0.5:  # along the route normal (the on-route and density draws)
+            a = rng.uniform(-6.0, 6.0)
+            bx = by = 0.0
+            p0, p1 = ptl[k][0] + a * nl[k][0], ptl[k][1] + a * nl[k][1]
+            on_normal = True
+        else:  # in a direction (the off-route draws)
+            ang = rng.uniform(0, 2 * np.pi)
+            bx, by = np.cos(ang), np.sin(ang)
+            a = rng.uniform(3.0, 20.0)
+            p0, p1 = ptl[k][0] + float(a * bx), ptl[k][1] + float(a * by)
+            on_normal = False
+        want = np.hypot(p0 - s0, p1 - s1) >= w.config.spawn_clearance_m and disc_free(
+            p0, p1, r, w.walkable, w.ox, w.oy, w.res, statics, placed, n, veh_pos, veh_active
+        )
+        got = _ped_spot_free(
+            k, a, bx, by, on_normal, pts, normals, s0, s1, w.config.spawn_clearance_m, r,
+            w.walkable, w.ox, w.oy, w.res, statics, placed, n, veh_pos, veh_active,
+        )  # fmt: skip
+        assert got == want
+        outcomes[int(got)] += 1
+        if got:
+            assert tuple(placed[n]) == (p0, p1, r)  # bit for bit
+            n = min(n + 1, placed.shape[0] - 1)
+    assert min(outcomes) > 100
+
+
+def test_keep_clear_rows_equal_the_list_form():
+    from drlth.sim.world import _discs
+
+    rng = np.random.default_rng(0)
+    b = rng.uniform(-50, 50, (7, 5)).astype(np.float32)
+    head = [(1.5, -2.0, 6.0), (3.0, 4.0, 3.0)]
+    want = np.asarray(
+        head + [(q[0], q[1], float(np.hypot(q[3], q[4])) + 0.5) for q in b], np.float64
+    )
+    got = _discs(head, b[:, :2], np.hypot(b[:, 3], b[:, 4]).astype(np.float64) + 0.5)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+    want = np.asarray(head + [(q[0], q[1], 3.0) for q in b[:, :2]], np.float64)
+    assert np.array_equal(_discs(head, b[:, :2], 3.0), want)
+    assert _discs(head, np.zeros((0, 2)), 1.2).shape == (2, 3)
+
+
+def _reference_route(town, lanes, start_s, length, spacing):
+    # scenario.route_from_lanes before its numpy calls were trimmed (the oracle)
+    def resample(xy, step):
+        seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        n = max(2, int(math.floor(s[-1] / step)) + 1)
+        t = np.linspace(0.0, s[-1], n)
+        return np.stack([np.interp(t, s, xy[:, 0]), np.interp(t, s, xy[:, 1])], axis=1)
+
+    pieces = []
+    for k in lanes:
+        a, b = int(town.lane_offsets[k]), int(town.lane_offsets[k + 1])
+        pts = np.asarray(town.lane_xy[a:b], np.float64)
+        if pieces and np.linalg.norm(pieces[-1][-1] - pts[0]) < 1e-6:
+            pts = pts[1:]
+        pieces.append(pts)
+    xy = np.concatenate(pieces)
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    keep = (s >= start_s - 1e-9) & (s <= start_s + length + 1e-9)
+    idx = np.nonzero(keep)[0]
+    t0, t1 = start_s, min(start_s + length, s[-1])
+    p0 = [np.interp(t0, s, xy[:, 0]), np.interp(t0, s, xy[:, 1])]
+    p1 = [np.interp(t1, s, xy[:, 0]), np.interp(t1, s, xy[:, 1])]
+    cut = np.concatenate([[p0], xy[idx], [p1]])
+    cut = cut[np.concatenate([[True], np.linalg.norm(np.diff(cut, axis=0), axis=1) > 1e-6])]
+    pts = resample(cut, 1.0)
+    d = np.diff(pts, axis=0)
+    yaw = np.arctan2(d[:, 1], d[:, 0])
+    yaw = np.concatenate([yaw, yaw[-1:]])
+    total = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    n_sub = max(1, int(math.ceil(total / spacing - 1e-6)))
+    sg_s = np.minimum(np.arange(1, n_sub + 1) * spacing, total)
+    ps = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    subgoals = np.stack([np.interp(sg_s, ps, pts[:, 0]), np.interp(sg_s, ps, pts[:, 1])], axis=1)
+    return pts, yaw, subgoals, total
+
+
+def test_route_from_lanes_equals_the_reference_bit_for_bit():
+    from drlth.maps import load_town
+    from drlth.sim.scenario import route_from_lanes
+
+    rng = np.random.default_rng(11)
+    for name in ("Town01", "Town03", "Town07"):
+        town = load_town(name)
+        for _ in range(40):
+            lanes = [int(rng.integers(len(town.lane_length)))]
+            for _ in range(int(rng.integers(0, 6))):  # random successors (or any lane)
+                a, b = int(town.succ_offsets[lanes[-1]]), int(town.succ_offsets[lanes[-1] + 1])
+                nxt = (
+                    town.succ[rng.integers(a, b)] if b > a else rng.integers(len(town.lane_length))
+                )
+                lanes.append(int(nxt))
+            start_s = float(rng.uniform(0.0, float(town.lane_length[lanes[0]])))
+            length = float(rng.uniform(5.0, 300.0))
+            spacing = float(rng.choice([1.0, 7.5, 10.0]))
+            got = route_from_lanes(town, lanes, start_s, length, spacing)
+            pts, yaw, subgoals, total = _reference_route(town, lanes, start_s, length, spacing)
+            assert got.lanes == tuple(lanes) and got.length == total
+            for a, b in ((got.points, pts), (got.yaw, yaw), (got.subgoals, subgoals)):
+                assert a.dtype == b.dtype and np.array_equal(a, b)
+
+
+def test_segs_kernel_equals_norm_and_cumsum():
+    from drlth.sim.scenario import _segs
+
+    rng = np.random.default_rng(12)
+    for n in (1, 2, 3, 50, 400):
+        xy = np.cumsum(rng.uniform(-1, 1, (n, 2)), axis=0) * rng.uniform(1e-3, 1e3)
+        if n > 3:
+            xy[2] = xy[1]  # a repeated point: a zero-length segment
+        seg, s = _segs(xy)
+        want = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        assert np.array_equal(seg, want)
+        assert np.array_equal(s, np.concatenate([[0.0], np.cumsum(want)]))
+
+
+def test_box_cells_kernel_on_cell_boundaries():
+    # samples exactly on cell edges (grid-aligned boxes, yaw 0 or a right angle) next to a
+    # single disallowed cell: catches a sample grid that is off by one sample or one cell
+    # (the kernel's bit-exactness rests on doing the reference's operations in its order)
+    rng = np.random.default_rng(8)
+    origin, res = np.array([0.0, 0.0]), 0.25
+    outcomes = set()
+    for _ in range(1500):
+        allowed = np.ones((40, 40), bool)
+        allowed[rng.integers(10, 30), rng.integers(10, 30)] = False
+        yaw = float(rng.choice([0.0, np.pi / 2, np.pi, -np.pi / 2, rng.uniform(-4, 4)]))
+        box = np.array(
+            [0.125 * rng.integers(30, 50), 0.125 * rng.integers(30, 50), yaw]
+            + [0.125 * rng.integers(1, 12), 0.125 * rng.integers(1, 6)]
+        )
+        got = _box_cells_ok(box, allowed, origin, res)
+        assert got == _box_cells_reference(box, allowed, origin, res)
+        outcomes.add(got)
+    assert outcomes == {True, False}
