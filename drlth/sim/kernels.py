@@ -542,3 +542,54 @@ def pack_primitives(
             discs,
             boxes,
         )
+
+
+@njit(cache=True)
+def route_progress(
+    pose: np.ndarray,  # [E, 3] float64
+    subgoals: np.ndarray,  # [E, G, 2] float64
+    subgoal_index: np.ndarray,  # [E] int64 in/out
+    n_subgoals: np.ndarray,  # [E] int64
+    collision: np.ndarray,  # [E] int8
+    goal_reach: float,
+    subgoal_reach: float,
+    lane_heading: np.ndarray,  # [Y, X] float32, NaN off the lanes
+    ox: float,
+    oy: float,
+    res: float,
+    d_target: np.ndarray,  # [E] float64 out
+    switched: np.ndarray,  # [E] bool out
+    d_new: np.ndarray,  # [E] float64 out
+    success: np.ndarray,  # [E] bool out
+    wrong_way: np.ndarray,  # [E] bool out
+) -> None:
+    """The route bookkeeping at the end of a control step, per env.
+
+    Distance to the current target; success (the last subgoal within ``goal_reach``
+    without a collision); a switch to the next subgoal within ``subgoal_reach``
+    (``subgoal_index`` advanced) and the distance to the new target; and whether the
+    robot heads more than 90 deg away from the lane direction under it (as
+    ``World.wrong_way``). The same values as the array code of ``World.step``.
+    """
+    ny, nx = lane_heading.shape
+    for e in range(pose.shape[0]):
+        x = pose[e, 0]
+        y = pose[e, 1]
+        idx = subgoal_index[e]
+        d = math.hypot(subgoals[e, idx, 0] - x, subgoals[e, idx, 1] - y)
+        last = idx >= n_subgoals[e] - 1
+        d_target[e] = d
+        success[e] = last and d < goal_reach and collision[e] == NO_COLLISION
+        sw = (not last) and d < subgoal_reach
+        switched[e] = sw
+        if sw:
+            idx += 1
+        subgoal_index[e] = idx
+        d_new[e] = math.hypot(subgoals[e, idx, 0] - x, subgoals[e, idx, 1] - y)
+        col = int(math.floor((x - ox) / res))
+        row = int(math.floor((y - oy) / res))
+        ww = False
+        if 0 <= row < ny and 0 <= col < nx:
+            # NaN (no lane) compares false: not the wrong way
+            ww = math.cos(pose[e, 2] - float(lane_heading[row, col])) < 0.0
+        wrong_way[e] = ww

@@ -25,11 +25,12 @@ from drlth.maps import load_town
 from drlth.maps.town import Surface
 from drlth.sim.crowd import build_obstacles, get_crowd_model
 from drlth.sim.crowd.orca import orca_scratch, orca_velocities
-from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
+from drlth.sim.geometry import COLLISION_CLASSES
 from drlth.sim.kernels import (
     disc_free,
     pack_primitives,
     preferred_velocities,
+    route_progress,
     update_pedestrian_goals,
 )
 from drlth.sim.physics import physics_step
@@ -535,20 +536,16 @@ class World:
             self.discs, self.boxes, self._traffic_boxes, self._traffic_box_vel,
             collision, min_ped, sensor, numba.get_num_threads(),
         )  # fmt: skip
-        # route progress
-        idx = self.subgoal_index
-        target = self.subgoals[np.arange(E), idx]
-        d_target = np.hypot(
-            target[:, 0] - self.robot_pose[:, 0], target[:, 1] - self.robot_pose[:, 1]
-        )
-        last = idx >= self.n_subgoals - 1
-        success = last & (d_target < cfg.goal_reach_m) & (collision == NO_COLLISION)
-        switched = (~last) & (d_target < cfg.subgoal_reach_m)
-        self.subgoal_index = np.where(switched, idx + 1, idx)
-        new_target = self.subgoals[np.arange(E), self.subgoal_index]
-        d_new = np.hypot(
-            new_target[:, 0] - self.robot_pose[:, 0], new_target[:, 1] - self.robot_pose[:, 1]
-        )
+        d_target = np.empty(E)
+        d_new = np.empty(E)
+        switched = np.empty(E, bool)
+        success = np.empty(E, bool)
+        wrong_way = np.empty(E, bool)
+        route_progress(
+            self.robot_pose, self.subgoals, self.subgoal_index, self.n_subgoals, collision,
+            cfg.goal_reach_m, cfg.subgoal_reach_m, self.lane_heading, self.ox, self.oy,
+            self.res, d_target, switched, d_new, success, wrong_way,
+        )  # fmt: skip
         return StepOutcome(
             collision=collision,
             min_ped_dist=min_ped,
@@ -556,7 +553,7 @@ class World:
             switched=switched,
             d_target_new=d_new,
             success=success,
-            wrong_way=self.wrong_way(),
+            wrong_way=wrong_way,
             u=u,
         )
 
@@ -615,6 +612,7 @@ class World:
             self.weather[envs],
             self.seed[envs],
             self.steps[envs],
+            parallel=len(envs) >= 4,  # a region's wake-up costs about one env's sensors
         )
         fpv[envs], bev[envs], ranges[envs] = out
 

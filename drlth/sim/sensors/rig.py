@@ -221,6 +221,105 @@ def observe_batch(
         )
 
 
+@njit(cache=True)
+def observe_serial(
+    pose,
+    discs,
+    boxes,
+    weather,
+    seed,
+    step,
+    wtab,
+    p_miss,
+    miss_any,
+    dir_c,
+    dir_s,
+    lidar_range,
+    bx,
+    by,
+    binner,
+    bix,
+    biy,
+    bidist,
+    bibeam,
+    bev_size,
+    bev_cell,
+    cam,
+    tdx,
+    tdy,
+    tdz,
+    ttg,
+    tpix,
+    tpgx,
+    tpgy,
+    tps,
+    tpray,
+    ray_c,
+    ray_s,
+    code,
+    clear,
+    ox,
+    oy,
+    res,
+    vis,
+    occ,
+    cells,
+    fpv,
+    bev,
+    ranges,
+):
+    """:func:`observe_batch` on the calling thread only: for a few envs, where waking
+    the worker threads costs more than it saves."""
+    for e in range(pose.shape[0]):
+        observe_env(
+            e,
+            pose,
+            discs,
+            boxes,
+            weather,
+            seed,
+            step,
+            wtab,
+            p_miss,
+            miss_any,
+            dir_c,
+            dir_s,
+            lidar_range,
+            bx,
+            by,
+            binner,
+            bix,
+            biy,
+            bidist,
+            bibeam,
+            bev_size,
+            bev_cell,
+            cam,
+            tdx,
+            tdy,
+            tdz,
+            ttg,
+            tpix,
+            tpgx,
+            tpgy,
+            tps,
+            tpray,
+            ray_c,
+            ray_s,
+            code,
+            clear,
+            ox,
+            oy,
+            res,
+            vis,
+            occ,
+            cells,
+            fpv,
+            bev,
+            ranges,
+        )
+
+
 class SensorRig:
     """The UGV's LiDAR (ranges + BEV) and camera (FPV) over a shared map.
 
@@ -352,6 +451,7 @@ class SensorRig:
         seed: np.ndarray,
         step: np.ndarray,
         out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+        parallel: bool = True,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Render all sensors of E environments.
 
@@ -362,6 +462,7 @@ class SensorRig:
         :param seed: [E] uint64 per-environment seed of the perception errors.
         :param step: [E] int step counter (a new draw each step).
         :param out: optional buffers from :meth:`allocate`, written in place.
+        :param parallel: run the envs on the Numba threads (else on the calling thread).
         :returns: fpv uint8 [E, H, W], bev uint8 [E, S, S] (both {0, 1}),
             ranges float32 [E, R] [m].
         :raises SensorDataError: on wrong shapes, NaN, bad weather codes.
@@ -384,7 +485,6 @@ class SensorRig:
                     f"out buffer {name} must be a C-contiguous {np.dtype(dt).name} array of "
                     f"shape {shape}, got {a.dtype} {a.shape}"
                 )
-        observe_batch(
-            pose, discs, boxes, weather, seed, step, *self.kernel_tables(e), fpv, bev, ranges
-        )
+        kernel = observe_batch if parallel else observe_serial
+        kernel(pose, discs, boxes, weather, seed, step, *self.kernel_tables(e), fpv, bev, ranges)
         return fpv, bev, ranges

@@ -287,3 +287,68 @@ def test_box_cells_kernel_on_cell_boundaries():
         assert got == _box_cells_reference(box, allowed, origin, res)
         outcomes.add(got)
     assert outcomes == {True, False}
+
+
+def _route_progress_reference(pose, subgoals, idx, n_sub, collision, goal_reach, sub_reach):
+    """World.step's array code before route_progress (the reference)."""
+    E = pose.shape[0]
+    target = subgoals[np.arange(E), idx]
+    d_target = np.hypot(target[:, 0] - pose[:, 0], target[:, 1] - pose[:, 1])
+    last = idx >= n_sub - 1
+    success = last & (d_target < goal_reach) & (collision == 0)
+    switched = (~last) & (d_target < sub_reach)
+    new_idx = np.where(switched, idx + 1, idx)
+    new_target = subgoals[np.arange(E), new_idx]
+    d_new = np.hypot(new_target[:, 0] - pose[:, 0], new_target[:, 1] - pose[:, 1])
+    return d_target, switched, d_new, success, new_idx
+
+
+def test_route_progress_kernel_equals_the_array_code_and_world_wrong_way():
+    from drlth.sim.kernels import route_progress
+
+    env = make_vec("DRLTH/Town02-Task2-v0", 40, history=1)
+    env.reset(seed=3)
+    w = env.core.world
+    rng = np.random.default_rng(2)
+    E = w.num_envs
+    seen = np.zeros(4, bool)  # a switch, a success, a wrong way, a right way
+    for _ in range(5):
+        # robots near their targets (switches and successes happen), some off the map
+        idx = rng.integers(0, w.n_subgoals)
+        idx[::3] = w.n_subgoals[::3] - 1  # at the last subgoal: successes
+        target = w.subgoals[np.arange(E), idx]
+        w.robot_pose[:, :2] = target + rng.normal(0.0, 2.5, (E, 2))
+        w.robot_pose[:4, :2] = [[-1e4, 0.0], [0.0, 1e4], [1e5, 1e5], [-50.0, -50.0]]
+        w.robot_pose[:, 2] = rng.uniform(-np.pi, np.pi, E)
+        w.subgoal_index[:] = idx
+        collision = rng.integers(0, 3, E).astype(np.int8)
+        ref = _route_progress_reference(
+            w.robot_pose, w.subgoals, idx, w.n_subgoals, collision, 1.5, 2.0
+        )
+        ref_wrong = w.wrong_way()
+        out = [np.empty(E), np.empty(E, bool), np.empty(E), np.empty(E, bool), np.empty(E, bool)]
+        route_progress(
+            w.robot_pose, w.subgoals, w.subgoal_index, w.n_subgoals, collision, 1.5, 2.0,
+            w.lane_heading, w.ox, w.oy, w.res, *out,
+        )  # fmt: skip
+        for got, want in zip(out[:4], ref[:4]):
+            np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(w.subgoal_index, ref[4])
+        np.testing.assert_array_equal(out[4], ref_wrong)
+        seen |= [ref[1].any(), ref[3].any(), ref_wrong.any(), not ref_wrong.all()]
+    assert seen.all()
+
+
+def test_serial_sensors_equal_the_parallel_kernel():
+    env = make_vec("DRLTH/Town01-Task1-v0", 6, history=1, weather="random")
+    env.reset(seed=9)
+    rng = np.random.default_rng(4)
+    for _ in range(4):
+        env.step(rng.uniform([0.0, -1.0], [2.0, 1.0], size=(6, 2)))
+    w = env.core.world
+    args = (w.robot_pose, w.discs, w.boxes, w.weather, w.seed, w.steps)
+    par = w.sensors.observe(*args)
+    ser = w.sensors.observe(*args, parallel=False)
+    for a, b in zip(par, ser):
+        np.testing.assert_array_equal(a, b)
+    assert par[0].any() and par[1].any()
