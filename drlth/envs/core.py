@@ -241,19 +241,30 @@ class EnvCore:
             info[f"r_{k}"] = terms[k]
         return reward.astype(np.float64), terminated, truncated, info
 
-    def observations(self) -> dict[str, np.ndarray]:
-        """Batched observations [E, ...] (fresh arrays, safe to keep)."""
+    def observations(self, envs: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Batched observations [E, ...], or of the environments ``envs`` only [len(envs),
+        ...] in that order (fresh arrays, safe to keep)."""
         w = self.world
-        obs = {
-            "fpv": self.fpv.copy(),
-            "bev": self.bev.copy(),
-            "velocity": np.stack([w.robot_v, w.robot_w], axis=1).astype(np.float32),
-            "goal": w.goal_robot_frame(),
-        }
+        if envs is None:
+            obs = {
+                "fpv": self.fpv.copy(),
+                "bev": self.bev.copy(),
+                "velocity": np.stack([w.robot_v, w.robot_w], axis=1).astype(np.float32),
+                "goal": w.goal_robot_frame(),
+            }
+        else:
+            obs = {
+                "fpv": self.fpv[envs],
+                "bev": self.bev[envs],
+                "velocity": np.stack([w.robot_v[envs], w.robot_w[envs]], axis=1).astype(np.float32),
+                "goal": w.goal_robot_frame()[envs],
+            }
         if "ranges" in self.config.extra_obs:
-            obs["ranges"] = np.minimum(self._ranges, self.lidar_range).astype(np.float32)
+            r = self._ranges if envs is None else self._ranges[envs]
+            obs["ranges"] = np.minimum(r, self.lidar_range).astype(np.float32)
         if "agents" in self.config.extra_obs:
-            obs["agents"] = w.agents_robot_frame(AGENTS_K, self.lidar_range)
+            a = w.agents_robot_frame(AGENTS_K, self.lidar_range)
+            obs["agents"] = a if envs is None else a[envs]
         return obs
 
 

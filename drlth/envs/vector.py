@@ -73,11 +73,11 @@ class DRLTHVectorEnv(VectorEnv):
         reward, term, trunc, info = self.core.step(np.asarray(actions))
         done = np.nonzero(term | trunc)[0]
         if len(done):
-            final_obs_batch = self.core.observations()
+            final_obs_batch = self.core.observations(done)  # only the envs that ended
             final_obs = np.full(self.num_envs, None, dtype=object)
             final_info = np.full(self.num_envs, None, dtype=object)
-            for e in done:
-                final_obs[e] = obs_index(final_obs_batch, int(e))
+            for j, e in enumerate(done):
+                final_obs[e] = obs_index(final_obs_batch, j)
                 final_info[e] = info_index(info, int(e))
             mask = np.zeros(self.num_envs, bool)
             mask[done] = True

@@ -338,31 +338,38 @@ class World:
                 half_lane = self._half_lane = 0.5 * float(np.median(self.town.lane_width))
         clearance = cfg.spawn_clearance_m
         walkable, ox, oy, res = self.walkable, self.ox, self.oy, self.res
+        # uniform draws as low + (high - low) * random(): what Generator.uniform computes,
+        # the same numbers and generator state, without its per-call overhead (a test
+        # compares the layouts with rng.uniform's)
+        rand = rng.random
         r_lo, r_hi = cfg.ped_radius
+        r_span = r_hi - r_lo
         v_lo, v_hi = cfg.ped_speed
+        v_span = v_hi - v_lo
+        two_pi = 2 * np.pi
         k_lo = min(n_pts - 1, 12)
         attempts = range(cfg.max_spawn_attempts)
         f_stand, f_ignore = sc.ped_standing_fraction, sc.ped_ignore_robot_fraction
         standing, vpref, ignore = [], [], []
         for i in range(M):
-            r = float(rng.uniform(r_lo, r_hi))
+            r = r_lo + r_span * rand()
             for _attempt in attempts:
                 if density:
                     # the sweep's 30 m x 8 m segment, centred on the road centre line
-                    k = int(min(n_pts - 1, seg_lo + rng.uniform(0, DENSITY_SEGMENT_LENGTH_M)))
-                    a = half_lane + rng.uniform(-0.5, 0.5) * DENSITY_SEGMENT_WIDTH_M
+                    k = int(min(n_pts - 1, seg_lo + (0.0 + DENSITY_SEGMENT_LENGTH_M * rand())))
+                    a = half_lane + (-0.5 + 1.0 * rand()) * DENSITY_SEGMENT_WIDTH_M
                     bx = by = 0.0
                     on_normal = True
                 elif i < n_route:
                     k = int(rng.integers(k_lo, n_pts))
-                    a = rng.uniform(-6.0, 6.0)
+                    a = -6.0 + 12.0 * rand()
                     bx = by = 0.0
                     on_normal = True
                 else:
                     k = int(rng.integers(n_pts))
-                    ang = rng.uniform(0, 2 * np.pi)
-                    bx, by = np.cos(ang), np.sin(ang)
-                    a = rng.uniform(3.0, 20.0)
+                    ang = 0.0 + two_pi * rand()
+                    bx, by = math.cos(ang), math.sin(ang)
+                    a = 3.0 + 17.0 * rand()
                     on_normal = False
                 if _ped_spot_free(
                     k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
@@ -374,10 +381,10 @@ class World:
                     f"could not place pedestrian {i + 1} of {M} on {sc.town} after "
                     f"{cfg.max_spawn_attempts} attempts: the crowd does not fit the area"
                 )
-            st = rng.random() < f_stand
+            st = rand() < f_stand
             standing.append(st)
-            vpref.append(0.0 if st else rng.uniform(v_lo, v_hi))
-            ignore.append(rng.random() < f_ignore)
+            vpref.append(0.0 if st else v_lo + v_span * rand())
+            ignore.append(rand() < f_ignore)
         standing = np.array(standing, bool)
         vpref = np.array(vpref, np.float64)
         ignore = np.array(ignore, bool)

@@ -352,3 +352,16 @@ def test_serial_sensors_equal_the_parallel_kernel():
     for a, b in zip(par, ser):
         np.testing.assert_array_equal(a, b)
     assert par[0].any() and par[1].any()
+
+
+def test_uniform_as_low_plus_span_times_random_is_generator_uniform():
+    # World._place_pedestrians draws uniforms this way: the same numbers and state
+    rng_lo_hi = np.random.default_rng(1)
+    lows = rng_lo_hi.uniform(-100.0, 100.0, 5000).tolist()
+    spans = rng_lo_hi.uniform(0.0, 50.0, 5000).tolist()
+    pairs = [(lo, lo + s) for lo, s in zip(lows, spans)]
+    pairs += [(0, 30.0), (-0.5, 0.5), (-6.0, 6.0), (0, 2 * math.pi), (3.0, 20.0), (0.8, 1.5)]
+    a, b = np.random.default_rng(7), np.random.default_rng(7)
+    for lo, hi in pairs:
+        assert a.uniform(lo, hi) == lo + (hi - lo) * b.random()
+    assert a.bit_generator.state == b.bit_generator.state
