@@ -21,6 +21,15 @@ def add_arguments(p) -> None:
     )
     p.add_argument("--profile", action="store_true", help="also report time per stage")
     p.add_argument(
+        "--omp-wait",
+        choices=("passive", "active"),
+        default=None,
+        help="OpenMP wait policy of the Numba threads (default: the environment's "
+        "OMP_WAIT_POLICY, else passive as drlth.sim sets it); active keeps the worker "
+        "thread spinning between steps: faster when the simulator runs alone, harmful "
+        "beside other work (docs/ARCHITECTURE.md, Simulator speed)",
+    )
+    p.add_argument(
         "--threads",
         type=int,
         default=0,
@@ -91,9 +100,19 @@ def _measure(env_id: str, num_envs: int, steps: int, warmup: int, history: int, 
 
 
 def run(args) -> dict:
+    import os
+
     import numba
+    import numba.np.ufunc.parallel as numba_parallel
 
     from drlth.errors import ConfigError
+
+    if args.omp_wait is not None:
+        if numba_parallel._is_initialized and os.environ.get("OMP_WAIT_POLICY") != (
+            args.omp_wait.upper()
+        ):
+            raise ConfigError("--omp-wait: the OpenMP runtime is already loaded")
+        os.environ["OMP_WAIT_POLICY"] = args.omp_wait.upper()  # read when OpenMP loads
     from drlth.sim import set_numba_threads  # (sets the OpenMP wait policy first)
 
     if args.threads < 0 or args.threads > numba.config.NUMBA_NUM_THREADS:
@@ -112,6 +131,7 @@ def run(args) -> dict:
         "sensors": ["lidar_ranges", "bev", "fpv"] if sensors else [],
         "history": args.history,
         "threads": numba.get_num_threads(),
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "").lower(),
         "setup_and_compile_s": main["setup_and_compile_s"],
     }
     if args.profile:
