@@ -1,15 +1,16 @@
 """The physics of one control step of every environment, in one parallel region.
 
 :meth:`World.step <drlth.sim.world.World.step>` used to call one kernel per stage
-and sub-step (pedestrian integration, sensor primitives, traffic, the robot), each
-a parallel region of its own or a serial loop. Environments are independent, so
-:func:`physics_step` runs the whole sequence of one environment inside a single
-``prange`` over environments: per sub-step pedestrian integration, primitives,
-traffic and the robot with its collision check, then the pedestrians' new goals
-and the final primitives. It computes exactly what the separate kernels compute,
-in the same order per environment (``tests/sim/world/test_physics_fused.py``), with
-one fork and join per step instead of about eight and no serial stage between them.
-The ORCA crowd step and the sensors can run in the same region (``crowd``, ``sensor``).
+and sub-step (crowd, pedestrian integration, sensor primitives, traffic, the robot,
+then the sensors), each a parallel region of its own or a serial loop. Environments
+are independent, so :func:`physics_step` runs the whole sequence of one environment
+inside a single ``prange`` over chunks of consecutive environments (one chunk per
+Numba thread): ORCA's new velocities (when the crowd model is ORCA), per sub-step
+pedestrian integration, primitives, traffic and the robot with its collision check,
+then the pedestrians' new goals and the final primitives; then the sensors of the
+chunk's environments. It computes exactly what the separate kernels compute, in the
+same order per environment (``tests/sim/world/test_physics_fused.py``), with one
+fork and join per step instead of about eight and no serial stage between them.
 """
 
 from __future__ import annotations

@@ -4,7 +4,11 @@ State is struct-of-arrays (docs/ARCHITECTURE.md); each control step runs the
 crowd model once (ORCA or social force, at the control period), then the
 physics sub-steps (<= 0.05 s): robot unicycle, pedestrian integration against
 static geometry, vehicles and cyclists (IDM + kinematic bicycle), and the
-robot's collision check at every sub-step. Sensors render on request.
+robot's collision check at every sub-step. Sensors render on request, or at
+the end of the step (``step(..., sense_into=...)``). All of a step's per-env work
+runs in one parallel region over chunks of environments
+(:func:`drlth.sim.physics.physics_step`); what stays in Python is the
+bookkeeping on [E] arrays and the episode resets.
 
 Every environment owns its ``numpy.random.Generator`` (episode layout) and a
 64-bit seed per episode for the counter-based draws inside kernels, so an
