@@ -342,56 +342,23 @@ class World:
                 half_lane = self._half_lane = 0.5 * float(np.median(self.town.lane_width))
         clearance = cfg.spawn_clearance_m
         walkable, ox, oy, res = self.walkable, self.ox, self.oy, self.res
-        # uniform draws as low + (high - low) * random(): what Generator.uniform computes,
-        # the same numbers and generator state, without its per-call overhead (a test
-        # compares the layouts with rng.uniform's)
-        rand = rng.random
         r_lo, r_hi = cfg.ped_radius
-        r_span = r_hi - r_lo
         v_lo, v_hi = cfg.ped_speed
-        v_span = v_hi - v_lo
-        two_pi = 2 * np.pi
-        k_lo = min(n_pts - 1, 12)
-        attempts = range(cfg.max_spawn_attempts)
-        f_stand, f_ignore = sc.ped_standing_fraction, sc.ped_ignore_robot_fraction
-        standing, vpref, ignore = [], [], []
-        for i in range(M):
-            r = r_lo + r_span * rand()
-            for _attempt in attempts:
-                if density:
-                    # the sweep's 30 m x 8 m segment, centred on the road centre line
-                    k = int(min(n_pts - 1, seg_lo + (0.0 + DENSITY_SEGMENT_LENGTH_M * rand())))
-                    a = half_lane + (-0.5 + 1.0 * rand()) * DENSITY_SEGMENT_WIDTH_M
-                    bx = by = 0.0
-                    on_normal = True
-                elif i < n_route:
-                    k = int(rng.integers(k_lo, n_pts))
-                    a = -6.0 + 12.0 * rand()
-                    bx = by = 0.0
-                    on_normal = True
-                else:
-                    k = int(rng.integers(n_pts))
-                    ang = 0.0 + two_pi * rand()
-                    bx, by = math.cos(ang), math.sin(ang)
-                    a = 3.0 + 17.0 * rand()
-                    on_normal = False
-                if _ped_spot_free(
-                    k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
-                    walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active,
-                ):  # fmt: skip
-                    break
-            else:
-                raise SpawnError(
-                    f"could not place pedestrian {i + 1} of {M} on {sc.town} after "
-                    f"{cfg.max_spawn_attempts} attempts: the crowd does not fit the area"
-                )
-            st = rand() < f_stand
-            standing.append(st)
-            vpref.append(0.0 if st else v_lo + v_span * rand())
-            ignore.append(rand() < f_ignore)
-        standing = np.array(standing, bool)
-        vpref = np.array(vpref, np.float64)
-        ignore = np.array(ignore, bool)
+        standing = np.zeros(M, bool)
+        vpref = np.zeros(M, np.float64)
+        ignore = np.zeros(M, bool)
+        failed = _place_pedestrian_spots(
+            rng, M, n_route, density, seg_lo, half_lane if density else 0.0,
+            pts, normals, s0, s1, clearance, r_lo, r_hi - r_lo, v_lo, v_hi - v_lo,
+            sc.ped_standing_fraction, sc.ped_ignore_robot_fraction, min(n_pts - 1, 12),
+            walkable, ox, oy, res, statics, veh_pos, veh_active, cfg.max_spawn_attempts,
+            placed, standing, vpref, ignore,
+        )  # fmt: skip
+        if failed >= 0:
+            raise SpawnError(
+                f"could not place pedestrian {failed + 1} of {M} on {sc.town} after "
+                f"{cfg.max_spawn_attempts} attempts: the crowd does not fit the area"
+            )
         self.ped_pos[e, :M] = placed[:, :2]
         self.ped_home[e, :M] = placed[:, :2]
         self.ped_radius[e, :M] = placed[:, 2]
@@ -697,6 +664,61 @@ def _discs(head, xy, r) -> np.ndarray:
     tail[:, :2] = xy
     tail[:, 2] = r
     return np.concatenate([head, tail])
+
+
+@njit(cache=True)
+def _place_pedestrian_spots(
+    rng, M, n_route, density, seg_lo, half_lane, pts, normals, s0, s1, clearance,
+    r_lo, r_span, v_lo, v_span, f_stand, f_ignore, k_lo,
+    walkable, ox, oy, res, statics, veh_pos, veh_active, max_attempts,
+    placed, standing, vpref, ignore,
+):  # fmt: skip
+    """Draw and place the M pedestrians of a new episode from ``rng`` (a NumPy Generator:
+    Numba's draws are NumPy's, from the same state). Per pedestrian: its radius, then
+    spots until one is free (``_ped_spot_free``): on the density segment, across the
+    route (the first ``n_route``) or around a route point; then standing, preferred
+    speed, ignoring the robot. Uniforms are ``low + (high - low) * random()``, which is
+    what ``Generator.uniform`` computes. Returns -1, or the index of the pedestrian that
+    found no spot in ``max_attempts``."""
+    n_pts = pts.shape[0]
+    two_pi = 2 * np.pi
+    for i in range(M):
+        r = r_lo + r_span * rng.random()
+        ok = False
+        for _attempt in range(max_attempts):
+            if density:
+                # the sweep's 30 m x 8 m segment, centred on the road centre line
+                k = int(min(n_pts - 1, seg_lo + (0.0 + DENSITY_SEGMENT_LENGTH_M * rng.random())))
+                a = half_lane + (-0.5 + 1.0 * rng.random()) * DENSITY_SEGMENT_WIDTH_M
+                bx = 0.0
+                by = 0.0
+                on_normal = True
+            elif i < n_route:
+                k = rng.integers(k_lo, n_pts)
+                a = -6.0 + 12.0 * rng.random()
+                bx = 0.0
+                by = 0.0
+                on_normal = True
+            else:
+                k = rng.integers(0, n_pts)
+                ang = 0.0 + two_pi * rng.random()
+                bx = math.cos(ang)
+                by = math.sin(ang)
+                a = 3.0 + 17.0 * rng.random()
+                on_normal = False
+            if _ped_spot_free(
+                k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
+                walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active,
+            ):  # fmt: skip
+                ok = True
+                break
+        if not ok:
+            return i
+        st = rng.random() < f_stand
+        standing[i] = st
+        vpref[i] = 0.0 if st else v_lo + v_span * rng.random()
+        ignore[i] = rng.random() < f_ignore
+    return -1
 
 
 @njit(cache=True)
