@@ -32,10 +32,10 @@ from drlth.sim.crowd.orca import orca_scratch, orca_velocities
 from drlth.sim.geometry import COLLISION_CLASSES
 from drlth.sim.kernels import (
     disc_free,
+    goals_env,
     pack_primitives,
     preferred_velocities,
     route_progress,
-    update_pedestrian_goals,
 )
 from drlth.sim.physics import physics_step
 from drlth.sim.scenario import (
@@ -378,23 +378,15 @@ class World:
 
     # ------------------------------------------------------------------ step
 
-    def _update_goals(self, envs: np.ndarray | None = None) -> None:
-        update_pedestrian_goals(
-            self.ped_pos,
-            self.ped_goal,
-            self.ped_home,
-            self.ped_wander,
-            self.ped_active,
-            self.ped_standing,
-            self.ped_blocked,
-            self.ped_goal_count,
-            self.seed,
-            self.walkable,
-            self.ox,
-            self.oy,
-            self.res,
-            0.5,
-        )
+    def _update_goals(self, envs: np.ndarray) -> None:
+        """New goals for the pedestrians of ``envs`` that reached theirs or were blocked
+        (the other environments are left alone)."""
+        for e in envs:
+            goals_env(
+                int(e), self.ped_pos, self.ped_goal, self.ped_home, self.ped_wander,
+                self.ped_active, self.ped_standing, self.ped_blocked, self.ped_goal_count,
+                self.seed, self.walkable, self.ox, self.oy, self.res, 0.5,
+            )  # fmt: skip
 
     def _crowd(self) -> tuple | None:
         """This step's crowd velocities: set here by the crowd model (returns ``None``) or,

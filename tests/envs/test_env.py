@@ -45,13 +45,22 @@ def test_same_seed_same_trajectory_and_different_seed_differs():
     assert not np.allclose(a[0][:5], c[0][:5])
 
 
-def test_vector_env_equals_single_envs_step_for_step():
-    E, n, seed = 3, 60, 5
+@pytest.mark.parametrize(
+    "env_id, E, n",
+    [
+        ("DRLTH/Town02-Task1-v0", 3, 60),
+        # crowded: resets while other envs have blocked pedestrians (a reset once
+        # redrew their goals, and env 3 left the single-env trajectory at step 224)
+        ("DRLTH/Density-0.3-v0", 8, 230),
+    ],
+)
+def test_vector_env_equals_single_envs_step_for_step(env_id, E, n):
+    seed = 5
     rng = np.random.default_rng(0)
     actions = np.stack([rng.uniform([0, -1], [2, 1], size=(E, 2)) for _ in range(n)])
-    venv = make_vec("DRLTH/Town02-Task1-v0", E, history=2)
+    venv = make_vec(env_id, E, history=2)
     vobs, _ = venv.reset(seed=seed)
-    singles = [make("DRLTH/Town02-Task1-v0", history=2) for _ in range(E)]
+    singles = [make(env_id, history=2) for _ in range(E)]
     sobs = [s.reset(seed=seed + i)[0] for i, s in enumerate(singles)]
     for i in range(E):
         for k in vobs:

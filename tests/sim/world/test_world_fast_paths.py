@@ -365,3 +365,19 @@ def test_uniform_as_low_plus_span_times_random_is_generator_uniform():
     for lo, hi in pairs:
         assert a.uniform(lo, hi) == lo + (hi - lo) * b.random()
     assert a.bit_generator.state == b.bit_generator.state
+
+
+def test_a_reset_leaves_the_other_envs_pedestrians_alone():
+    # after a step, blocked pedestrians keep their flag until the next step clears it; a
+    # reset of another env must not redraw their goals (the env's trajectory would then
+    # depend on what the rest of the batch does)
+    env = make_vec("DRLTH/Town02-Task2-v0", 3, history=1)
+    env.reset(seed=5)
+    w = env.core.world
+    w.ped_blocked[1, :5] = True
+    w.ped_blocked[2, 3] = True
+    goal, count = w.ped_goal.copy(), w.ped_goal_count.copy()
+    w.reset_env(0, np.random.default_rng(1))
+    np.testing.assert_array_equal(w.ped_goal[1:], goal[1:])
+    np.testing.assert_array_equal(w.ped_goal_count[1:], count[1:])
+    assert (w.ped_goal_count[0] > 0).any()  # env 0's pedestrians got their first goals
