@@ -52,7 +52,6 @@ def _measure(env_id: str, num_envs: int, steps: int, warmup: int, history: int, 
     core = env.core
     if not sensors:
         core.sensors_on = False  # agents only: skip rendering the sensors
-        core._sense = lambda: None
     for t in range(warmup):
         env.step(actions[t])
     # load the few-env sensor kernel that resets use, so no load lands in the timed steps

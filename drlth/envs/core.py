@@ -113,7 +113,7 @@ class EnvCore:
         self.rngs: list[np.random.Generator] = [np.random.default_rng(i) for i in range(E)]
         self.episode_return = np.zeros(E, np.float64)
         self.sensors_on = True
-        """Render the sensors every step (``drlth bench sim --no-sensors`` turns it off)."""
+        """Render the sensors (``drlth bench sim --no-sensors`` turns it off)."""
         self.lidar_range = float(self.world.sensor_config.lidar_range)
         self.single_observation_space = self._observation_space()
         self.single_action_space = spaces.Box(
@@ -173,7 +173,8 @@ class EnvCore:
         self.episode_return[envs] = 0.0
 
     def _sense(self) -> None:
-        self.world.sense(self._fpv_now, self._bev_now, self._ranges)
+        if self.sensors_on:
+            self.world.sense(self._fpv_now, self._bev_now, self._ranges)
 
     def _sense_buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Where a step renders the sensors (``None``: not at all, see ``sensors_on``)."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from drlth.sim.geometry import (
     HIT_CYCLIST,
@@ -141,7 +141,13 @@ def integrate_env(
     res: float,
     dt: float,
 ) -> None:
-    """Environment ``e``'s part of :func:`integrate_pedestrians`."""
+    """p += v dt for every pedestrian of environment ``e``, refusing moves into static
+    geometry.
+
+    A move whose end lies off the walkable area or inside a static obstacle is
+    refused: the pedestrian stays and its velocity is zeroed (``blocked`` set),
+    so no pedestrian ever ends inside static geometry.
+    """
     M = ped_active.shape[1]
     for i in range(M):
         if not ped_active[e, i]:
@@ -171,34 +177,6 @@ def integrate_env(
             blocked[e, i] = True
 
 
-@njit(cache=True, parallel=True)
-def integrate_pedestrians(
-    ped_pos: np.ndarray,  # [E, Mp, 2] in/out
-    ped_vel: np.ndarray,  # [E, Mp, 2] in/out
-    ped_radius: np.ndarray,  # [E, Mp]
-    ped_active: np.ndarray,  # [E, Mp]
-    blocked: np.ndarray,  # [E, Mp] out: the move was refused this sub-step
-    static_box: np.ndarray,  # [E, Ms, 5]
-    static_active: np.ndarray,  # [E, Ms]
-    walkable: np.ndarray,  # [Y, X] uint8
-    ox: float,
-    oy: float,
-    res: float,
-    dt: float,
-) -> None:
-    """p += v dt for every pedestrian, refusing moves into static geometry.
-
-    A move whose end lies off the walkable area or inside a static obstacle is
-    refused: the pedestrian stays and its velocity is zeroed (``blocked`` set),
-    so no pedestrian ever ends inside static geometry.
-    """
-    for e in prange(ped_active.shape[0]):
-        integrate_env(
-            e, ped_pos, ped_vel, ped_radius, ped_active, blocked, static_box, static_active,
-            walkable, ox, oy, res, dt,
-        )  # fmt: skip
-
-
 @njit(cache=True)
 def goals_env(
     e,
@@ -217,7 +195,12 @@ def goals_env(
     res: float,
     reach: float,
 ) -> None:
-    """Environment ``e``'s part of :func:`update_pedestrian_goals`."""
+    """Give a new goal to the pedestrians of environment ``e`` that reached theirs (within
+    ``reach``) or were blocked.
+
+    New goals are uniform in the disc of radius ``ped_wander`` around the home
+    point, on walkable ground (up to 16 tries, else home).
+    """
     M = ped_active.shape[1]
     for i in range(M):
         if not ped_active[e, i] or ped_standing[e, i]:
@@ -240,48 +223,6 @@ def goals_env(
                 break
         ped_goal[e, i, 0] = gx
         ped_goal[e, i, 1] = gy
-
-
-@njit(cache=True)
-def update_pedestrian_goals(
-    ped_pos: np.ndarray,  # [E, Mp, 2]
-    ped_goal: np.ndarray,  # [E, Mp, 2] in/out
-    ped_home: np.ndarray,  # [E, Mp, 2]
-    ped_wander: np.ndarray,  # [E, Mp] radius of the goal disc around home [m]
-    ped_active: np.ndarray,
-    ped_standing: np.ndarray,
-    blocked: np.ndarray,  # [E, Mp] a move was refused: pick a new goal
-    goal_count: np.ndarray,  # [E, Mp] int64 in/out, counter for the hash RNG
-    seeds: np.ndarray,  # [E] uint64
-    walkable: np.ndarray,
-    ox: float,
-    oy: float,
-    res: float,
-    reach: float,
-) -> None:
-    """Give a new goal to pedestrians that reached theirs (within ``reach``) or were blocked.
-
-    New goals are uniform in the disc of radius ``ped_wander`` around the home
-    point, on walkable ground (up to 16 tries, else home).
-    """
-    for e in range(ped_active.shape[0]):
-        goals_env(
-            e,
-            ped_pos,
-            ped_goal,
-            ped_home,
-            ped_wander,
-            ped_active,
-            ped_standing,
-            blocked,
-            goal_count,
-            seeds,
-            walkable,
-            ox,
-            oy,
-            res,
-            reach,
-        )
 
 
 @njit(cache=True)
@@ -341,7 +282,12 @@ def robot_env(
     collision: np.ndarray,  # [E] int8 in/out: first collision of the control step
     min_ped: np.ndarray,  # [E] float64 in/out
 ) -> None:
-    """Environment ``e``'s part of :func:`robot_substep`."""
+    """Move the robot of environment ``e`` by one physics sub-step and record its first
+    collision.
+
+    An environment that already collided during this control step keeps its
+    first collision class; the robot still moves (the env ends the episode).
+    """
     x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
     pose[e, 0] = x
     pose[e, 1] = y
@@ -358,70 +304,6 @@ def robot_env(
         collision[e] = code
     if dmin < min_ped[e]:
         min_ped[e] = dmin
-
-
-@njit(cache=True)
-def robot_substep(
-    pose: np.ndarray,  # [E, 3] in/out
-    v: np.ndarray,  # [E]
-    w: np.ndarray,  # [E]
-    dt: float,
-    hl: float,
-    hw: float,
-    ped_pos: np.ndarray,  # [E, Mp, 2]
-    ped_radius: np.ndarray,
-    ped_active: np.ndarray,
-    cyc_pos: np.ndarray,  # [E, Mc, 2]
-    cyc_radius: np.ndarray,
-    cyc_active: np.ndarray,
-    veh_pos: np.ndarray,  # [E, Mv, 2]
-    veh_yaw: np.ndarray,
-    veh_length: np.ndarray,
-    veh_width: np.ndarray,
-    veh_active: np.ndarray,
-    static_box: np.ndarray,  # [E, Ms, 5]
-    static_active: np.ndarray,
-    drivable: np.ndarray,
-    ox: float,
-    oy: float,
-    res: float,
-    collision: np.ndarray,  # [E] int8 in/out: first collision of the control step
-    min_ped: np.ndarray,  # [E] float64 in/out
-) -> None:
-    """Move every robot by one physics sub-step and record its first collision.
-
-    Environments that already collided during this control step keep their
-    first collision class; the robot still moves (the env ends the episode).
-    """
-    for e in range(pose.shape[0]):
-        robot_env(
-            e,
-            pose,
-            v,
-            w,
-            dt,
-            hl,
-            hw,
-            ped_pos,
-            ped_radius,
-            ped_active,
-            cyc_pos,
-            cyc_radius,
-            cyc_active,
-            veh_pos,
-            veh_yaw,
-            veh_length,
-            veh_width,
-            veh_active,
-            static_box,
-            static_active,
-            drivable,
-            ox,
-            oy,
-            res,
-            collision,
-            min_ped,
-        )
 
 
 @njit(cache=True)

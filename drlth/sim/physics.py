@@ -8,9 +8,12 @@ inside a single ``prange`` over chunks of consecutive environments (one chunk pe
 Numba thread): ORCA's new velocities (when the crowd model is ORCA), per sub-step
 pedestrian integration, primitives, traffic and the robot with its collision check,
 then the pedestrians' new goals and the final primitives; then the sensors of the
-chunk's environments. It computes exactly what the separate kernels compute, in the
-same order per environment (``tests/sim/world/test_physics_fused.py``), with one
-fork and join per step instead of about eight and no serial stage between them.
+chunk's environments. Each stage is a per-env function (``integrate_env``,
+``traffic_env``, ``orca_env``, ``observe_env``, ...; the batched ``traffic_step``,
+``orca_velocities`` and ``SensorRig.observe`` loop over the same ones), so it computes
+exactly what running the stages one after the other over all envs computes
+(``tests/sim/world/test_physics_fused.py``), with one fork and join per step instead
+of about eight and no serial stage between them.
 """
 
 from __future__ import annotations
@@ -44,16 +47,8 @@ def _orca_env(e, pos, vel, radius, active, c):
 
 @njit(cache=True)
 def _sense_env(e, pose, discs, boxes, s):
-    (weather, seed, steps, wtab, p_miss, miss_any, dir_c, dir_s, lidar_range,
-     bx, by, binner, bix, biy, bidist, bibeam, bev_size, bev_cell, cam,
-     tdx, tdy, tdz, ttg, tpix, tpgx, tpgy, tps, tpray, ray_c, ray_s,
-     code, clear, ox, oy, res, vis, occ, cells, fpv, bev, ranges) = s  # fmt: skip
-    observe_env(
-        e, pose, discs, boxes, weather, seed, steps, wtab, p_miss, miss_any, dir_c, dir_s,
-        lidar_range, bx, by, binner, bix, biy, bidist, bibeam, bev_size, bev_cell, cam,
-        tdx, tdy, tdz, ttg, tpix, tpgx, tpgy, tps, tpray, ray_c, ray_s,
-        code, clear, ox, oy, res, vis, occ, cells, fpv, bev, ranges,
-    )  # fmt: skip
+    # s: the rest of observe_env's arguments, in its order (see physics_step's ``sensor``)
+    observe_env(e, pose, discs, boxes, *s)
 
 
 @njit(cache=True, parallel=True)

@@ -1,9 +1,9 @@
 """The fused step (drlth.sim.physics.physics_step) equals the stage-by-stage kernels.
 
 The reference is the sequence World.step ran before the stages were fused: per
-sub-step the batched pedestrian integration, the sensor primitives, the traffic
-(through the public ``step_traffic``) and the robot, then the pedestrians' goals and
-the primitives, then ``SensorRig.observe``. Both start from the same mid-episode state
+sub-step the pedestrian integration of every env, the sensor primitives, the traffic
+(through the public ``step_traffic``) and the robot of every env, then the pedestrians'
+goals and the primitives, then ``SensorRig.observe``. Both start from the same mid-episode state
 and must agree bit for bit, for every chunking of the envs over threads.
 """
 
@@ -14,11 +14,7 @@ import pytest
 
 from drlth.envs import make_vec
 from drlth.sim.crowd.orca import orca_velocities
-from drlth.sim.kernels import (
-    integrate_pedestrians,
-    robot_substep,
-    update_pedestrian_goals,
-)
+from drlth.sim.kernels import goals_env, integrate_env, robot_env
 from drlth.sim.physics import physics_step
 from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, step_traffic
 
@@ -44,10 +40,11 @@ def _reference_step(w, v_cmd, w_cmd):
     Mv = tr.veh_pos.shape[1]
     w.ped_blocked[:] = False
     for _ in range(w.n_sub):
-        integrate_pedestrians(
-            w.ped_pos, w.ped_vel, w.ped_radius, w.ped_active, w.ped_blocked, w.static_box,
-            w.static_active, w.walkable, w.ox, w.oy, w.res, w.sub_dt,
-        )  # fmt: skip
+        for e in range(E):
+            integrate_env(
+                e, w.ped_pos, w.ped_vel, w.ped_radius, w.ped_active, w.ped_blocked,
+                w.static_box, w.static_active, w.walkable, w.ox, w.oy, w.res, w.sub_dt,
+            )  # fmt: skip
         w._pack_primitives()
         rb[:, 0, 0:3] = w.robot_pose
         rb[:, 0, 3] = hl
@@ -61,16 +58,19 @@ def _reference_step(w, v_cmd, w_cmd):
             box_vel=w._traffic_box_vel, disc_vel=w.ped_vel,
             vehicle_params=w._vehicle_params, cyclist_params=w._cyclist_params,
         )  # fmt: skip
-        robot_substep(
-            w.robot_pose, v_cmd, w_cmd, w.sub_dt, hl, hw,
-            w.ped_pos, w.ped_radius, w.ped_active, tr.cyc_pos, tr.cyc_radius, tr.cyc_active,
-            tr.veh_pos, tr.veh_yaw, tr.veh_length, tr.veh_width, tr.veh_active,
-            w.static_box, w.static_active, w.drivable, w.ox, w.oy, w.res, collision, min_ped,
+        for e in range(E):
+            robot_env(
+                e, w.robot_pose, v_cmd, w_cmd, w.sub_dt, hl, hw,
+                w.ped_pos, w.ped_radius, w.ped_active, tr.cyc_pos, tr.cyc_radius, tr.cyc_active,
+                tr.veh_pos, tr.veh_yaw, tr.veh_length, tr.veh_width, tr.veh_active,
+                w.static_box, w.static_active, w.drivable, w.ox, w.oy, w.res, collision,
+                min_ped,
+            )  # fmt: skip
+    for e in range(E):
+        goals_env(
+            e, w.ped_pos, w.ped_goal, w.ped_home, w.ped_wander, w.ped_active, w.ped_standing,
+            w.ped_blocked, w.ped_goal_count, w.seed, w.walkable, w.ox, w.oy, w.res, 0.5,
         )  # fmt: skip
-    update_pedestrian_goals(
-        w.ped_pos, w.ped_goal, w.ped_home, w.ped_wander, w.ped_active, w.ped_standing,
-        w.ped_blocked, w.ped_goal_count, w.seed, w.walkable, w.ox, w.oy, w.res, 0.5,
-    )  # fmt: skip
     w._pack_primitives()
     w.steps += 1
     out = w.sensors.allocate(E)
