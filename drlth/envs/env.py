@@ -73,7 +73,8 @@ class DRLTHEnv(gym.Env):
         self.core.reset_envs(np.array([0]))
         self._started = True
         obs = obs_index(self.core.observations(), 0)
-        info = {"pose": self.core.world.robot_pose[0].copy(), "t": 0.0}
+        w = self.core.world
+        info = {"pose": w.robot_pose[0].copy(), "t": 0.0, "route_length_m": w.routes[0].length}
         return obs, info
 
     def step(self, action):

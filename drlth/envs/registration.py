@@ -1,6 +1,9 @@
 """Registered environment ids.
 
-- ``DRLTH/<Town>-Task<1|2>-v0``: Table I's tasks on Town01, 02, 03, 07.
+- ``DRLTH/<Town>-Task<1|2>-v0``: Table I's tasks on Town01, 02, 03, 07 (CARLA-like
+  sidewalk walkers, ``scenario.crowd: sidewalk``).
+- ``DRLTH/<Town>-Task2Crowded-v0``: Task 2 with the first build's crowd on the road
+  (``scenario.crowd: road``), a harder benchmark beyond the paper.
 - ``DRLTH/Town02-Stage<1|2>-v0``: the two curriculum stages (conventional, crowded).
 - ``DRLTH/Density-<rho>-v0``: the density sweep, rho in 0.0, 0.1, ..., 0.5.
 
@@ -47,6 +50,7 @@ def register_all() -> None:
     for town in TOWNS:
         for task in (1, 2):
             _register(f"DRLTH/{town}-Task{task}-v0", task_scenario(town, task))
+        _register(f"DRLTH/{town}-Task2Crowded-v0", task_scenario(town, 2, crowd="road"))
     for stage in (1, 2):
         _register(f"DRLTH/Town02-Stage{stage}-v0", curriculum_stage(stage))
     for rho in DENSITY_LEVELS:

@@ -67,6 +67,10 @@ def heading_changes(yaw) -> np.ndarray:
     return np.abs(wrap_angle(np.diff(yaw)))
 
 
+#: Below this speed [m/s] the robot counts as standing (collision statistics).
+STANDING_SPEED = 0.1
+
+
 @dataclass(frozen=True)
 class EpisodeMetrics:
     """Metrics of one episode (one row of ``episodes.csv`` without its identity)."""
@@ -82,6 +86,9 @@ class EpisodeMetrics:
     ps_per_m: float  #: total |heading change| / path length [rad/m] (nan if no motion)
     min_ped_dist_m: float  #: [m], inf when no pedestrian
     discomfort_freq: float  #: share of steps with min_ped_dist < threshold
+    route_length_m: float = math.nan  #: length of the episode's route [m] (nan if unknown)
+    s_per_m: float = math.nan  #: time_s / route_length_m [s/m]
+    v_end: float = math.nan  #: robot speed at the last row (at contact for a collision) [m/s]
 
 
 def episode_metrics(
@@ -95,6 +102,7 @@ def episode_metrics(
     collision: str = "",
     min_ped_dist=None,
     discomfort_dist_m: float = DISCOMFORT_DIST_M,
+    route_length_m: float = math.nan,
 ) -> EpisodeMetrics:
     """Metrics of one trajectory of K + 1 rows (see the module docstring).
 
@@ -104,6 +112,8 @@ def episode_metrics(
     :param min_ped_dist: array [K+1] of the env's minimum pedestrian distance [m]
         (inf / nan where no pedestrian), or None.
     :param discomfort_dist_m: discomfort threshold [m].
+    :param route_length_m: the route's length [m], for ``s_per_m`` (time per metre of
+        route, the measure by which the scenarios are calibrated against Table II).
     """
     if outcome not in OUTCOMES:
         raise ValueError(f"unknown outcome {outcome!r}; expected one of {OUTCOMES}")
@@ -142,6 +152,9 @@ def episode_metrics(
         ps_per_m=ps_per_m,
         min_ped_dist_m=mpd,
         discomfort_freq=disc,
+        route_length_m=float(route_length_m),
+        s_per_m=time_s / route_length_m if route_length_m > 0 else math.nan,
+        v_end=float(v[-1]) if v.size else math.nan,
     )
 
 
@@ -160,7 +173,10 @@ def summarize(rows: list[dict], seed: int = 0, n_resamples: int = 2000) -> dict:
     ``*_lo``/``*_hi`` seeded bootstrap 95 % bounds), plus ``ps_per_m``,
     ``path_length_m``, ``min_ped_dist_m`` (min over all episodes),
     ``discomfort_freq`` (mean over all episodes), ``collision_rate``,
-    ``timeout_rate`` with Wilson bounds, and ``collision_<class>`` counts.
+    ``timeout_rate`` with Wilson bounds, ``collision_<class>`` counts, ``s_per_m``
+    (mean time per metre of route over successes) and ``ped_collision_standing_share``
+    (share of pedestrian collisions with the robot slower than
+    :data:`STANDING_SPEED` at contact: the pedestrian walked into a standing robot).
     """
     n = len(rows)
     outcomes = [r["outcome"] for r in rows]
@@ -190,4 +206,18 @@ def summarize(rows: list[dict], seed: int = 0, n_resamples: int = 2000) -> dict:
         out[f"collision_{c}"] = sum(
             1 for r in rows if r["outcome"] == "collision" and r.get("collision") == c
         )
+    out["s_per_m"] = _mean([_num(r.get("s_per_m")) for r in succ])
+    ped = [r for r in rows if r["outcome"] == "collision" and r.get("collision") == "pedestrian"]
+    v_end = [_num(r.get("v_end")) for r in ped]
+    known = [v for v in v_end if math.isfinite(v)]
+    out["ped_collision_standing_share"] = (
+        sum(v < STANDING_SPEED for v in known) / len(known) if known else math.nan
+    )
     return out
+
+
+def _num(x) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan

@@ -45,6 +45,9 @@ EPISODE_COLUMNS = (
     "return",
     "trajectory",
 )
+#: Columns written after :data:`EPISODE_COLUMNS` (absent from older files; readers
+#: do not require them).
+EPISODE_EXTRA_COLUMNS = ("route_length_m", "s_per_m", "v_end")
 #: Fixed trajectory columns (control rate).
 TRAJ_COLUMNS = ("t", "x", "y", "yaw", "v", "w")
 _INT_COLS = ("seed", "steps")
@@ -65,9 +68,10 @@ def write_episodes_csv(path: str | Path, rows: list[dict]) -> None:
     """Write episode rows (dicts with at least :data:`EPISODE_COLUMNS`) as CSV."""
     with open(path, "w", newline="") as f:
         wr = csv.writer(f)
-        wr.writerow(EPISODE_COLUMNS)
+        cols = EPISODE_COLUMNS + EPISODE_EXTRA_COLUMNS
+        wr.writerow(cols)
         for r in rows:
-            wr.writerow([_fmt(r.get(c, "")) for c in EPISODE_COLUMNS])
+            wr.writerow([_fmt(r.get(c, "")) for c in cols])
 
 
 def _parse(col: str, s: str):

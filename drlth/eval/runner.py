@@ -173,6 +173,7 @@ def run_episode(env, policy, seed: int, record_alphas: bool = False):
             f"policy {policy.name!r} needs observation keys {missing} that the env does not give"
         )
     policy.reset(seed)
+    route_length = _scalar(info.get("route_length_m", math.nan))
     rows = []
     mpd = []
     alphas = []
@@ -221,6 +222,7 @@ def run_episode(env, policy, seed: int, record_alphas: bool = False):
         outcome,
         collision,
         min_ped_dist=traj["min_ped_dist"],
+        route_length_m=route_length,
     )
     return m, traj, ret
 

@@ -66,7 +66,8 @@ class DWAConfig:
 
     acc_v: float = 1.5  #: linear acceleration limit of the window [m/s^2]
     acc_w: float = 3.0  #: angular acceleration limit [rad/s^2]
-    brake_acc_v: float = 5.0  #: deceleration of the extra braking sample [m/s^2]
+    #: deceleration of the extra braking sample [m/s^2] (= WorldConfig.decel_v)
+    brake_acc_v: float = 3.0
     window_s: float = 0.2  #: time over which the window is reachable [s]
     n_v: int = 7  #: linear samples in the window
     n_w: int = 15  #: angular samples in the window

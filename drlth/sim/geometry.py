@@ -147,6 +147,22 @@ def point_allowed(
     return allowed[row, col] != 0
 
 
+@njit(cache=True)
+def point_walkable(
+    x: float, y: float, levels: np.ndarray, ox: float, oy: float, res: float, perm: int
+) -> bool:
+    """True when the world point lies on a cell of walk level 1..``perm`` (``levels`` as
+    :func:`drlth.sim.walkers.walk_levels` codes them; 0 = not walkable). ``perm`` 3 (or
+    more) allows every walkable cell, so it equals :func:`point_allowed`."""
+    col = int(math.floor((x - ox) / res))
+    row = int(math.floor((y - oy) / res))
+    ny, nx = levels.shape
+    if row < 0 or col < 0 or row >= ny or col >= nx:
+        return False
+    lv = levels[row, col]
+    return lv != 0 and lv <= perm
+
+
 # unit vectors of the 8 rim samples of disc_allowed (k * 45 deg), computed once
 _RIM_C = np.array([math.cos(k * (math.pi / 4.0)) for k in range(8)])
 _RIM_S = np.array([math.sin(k * (math.pi / 4.0)) for k in range(8)])
@@ -161,5 +177,18 @@ def disc_allowed(
         return False
     for k in range(8):
         if not point_allowed(x + r * _RIM_C[k], y + r * _RIM_S[k], allowed, ox, oy, res):
+            return False
+    return True
+
+
+@njit(cache=True)
+def disc_walkable(
+    x: float, y: float, r: float, levels: np.ndarray, ox: float, oy: float, res: float, perm: int
+) -> bool:
+    """:func:`disc_allowed` on the cells of walk level 1..``perm``."""
+    if not point_walkable(x, y, levels, ox, oy, res, perm):
+        return False
+    for k in range(8):
+        if not point_walkable(x + r * _RIM_C[k], y + r * _RIM_S[k], levels, ox, oy, res, perm):
             return False
     return True

@@ -21,11 +21,16 @@ from drlth.sim.geometry import (
     NO_COLLISION,
     box_box_overlap,
     box_off_grid,
-    disc_allowed,
     disc_box_distance,
+    disc_walkable,
     point_allowed,
+    point_walkable,
 )
 from drlth.sim.rng import uniform
+
+WALK_PERM_SIDEWALK = 3  # drlth.sim.walkers.PERM_SIDEWALK
+WALK_PERM_ROAD = 4  # drlth.sim.walkers.PERM_ROAD
+WALK_MAX_CROSSING_M = 10.0  # longest stretch of road a crossing leg may run over [m]
 
 
 @njit(cache=True)
@@ -135,18 +140,20 @@ def integrate_env(
     blocked: np.ndarray,  # [E, Mp] out: the move was refused this sub-step
     static_box: np.ndarray,  # [E, Ms, 5]
     static_active: np.ndarray,  # [E, Ms]
-    walkable: np.ndarray,  # [Y, X] uint8
+    walkable: np.ndarray,  # [Y, X] uint8 walk levels (drlth.sim.walkers)
     ox: float,
     oy: float,
     res: float,
     dt: float,
+    ped_level: np.ndarray,  # [E, Mp] uint8 largest walk level each pedestrian may enter
 ) -> None:
     """p += v dt for every pedestrian of environment ``e``, refusing moves into static
     geometry.
 
-    A move whose end lies off the walkable area or inside a static obstacle is
-    refused: the pedestrian stays and its velocity is zeroed (``blocked`` set),
-    so no pedestrian ever ends inside static geometry.
+    A move whose end lies off the pedestrian's walkable area (the cells of walk level
+    1..``ped_level``) or inside a static obstacle is refused: the pedestrian stays and
+    its velocity is zeroed (``blocked`` set), so no pedestrian ever ends inside static
+    geometry or, on the sidewalks, on the road.
     """
     M = ped_active.shape[1]
     for i in range(M):
@@ -155,7 +162,7 @@ def integrate_env(
         nx = ped_pos[e, i, 0] + ped_vel[e, i, 0] * dt
         ny = ped_pos[e, i, 1] + ped_vel[e, i, 1] * dt
         r = ped_radius[e, i]
-        ok = disc_allowed(nx, ny, r, walkable, ox, oy, res)
+        ok = disc_walkable(nx, ny, r, walkable, ox, oy, res, ped_level[e, i])
         if ok:
             for j in range(static_box.shape[1]):
                 if static_active[e, j]:
@@ -194,12 +201,17 @@ def goals_env(
     oy: float,
     res: float,
     reach: float,
+    ped_level: np.ndarray,  # [E, Mp] uint8 in/out: walk permission of the new leg
+    walk_mode: int,  # 0 road (first build), 1 sidewalk (CARLA-like)
+    cross_factor: float,  # sidewalk mode: probability that a new leg crosses the road
+    ped_radius: np.ndarray,  # [E, Mp]
 ) -> None:
     """Give a new goal to the pedestrians of environment ``e`` that reached theirs (within
     ``reach``) or were blocked.
 
-    New goals are uniform in the disc of radius ``ped_wander`` around the home
-    point, on walkable ground (up to 16 tries, else home).
+    Road mode (``walk_mode`` 0): new goals are uniform in the disc of radius
+    ``ped_wander`` around the home point, on walkable ground (up to 16 tries, else
+    home). Sidewalk mode: :func:`sidewalk_goal`.
     """
     M = ped_active.shape[1]
     for i in range(M):
@@ -208,6 +220,12 @@ def goals_env(
         dx = ped_goal[e, i, 0] - ped_pos[e, i, 0]
         dy = ped_goal[e, i, 1] - ped_pos[e, i, 1]
         if dx * dx + dy * dy > reach * reach and not blocked[e, i]:
+            continue
+        if walk_mode == 1:
+            sidewalk_goal(
+                e, i, ped_pos, ped_goal, ped_home, ped_wander, goal_count, seeds, walkable,
+                ox, oy, res, ped_level, cross_factor, ped_radius[e, i],
+            )  # fmt: skip
             continue
         gx = ped_home[e, i, 0]
         gy = ped_home[e, i, 1]
@@ -223,6 +241,114 @@ def goals_env(
                 break
         ped_goal[e, i, 0] = gx
         ped_goal[e, i, 1] = gy
+
+
+@njit(cache=True)
+def _segment_levels(x0, y0, x1, y1, levels, ox, oy, res, perm):
+    """Walk the segment in steps of at most ``res``. Returns (the largest level met, or
+    -1 when a sample leaves levels 1..``perm``; the number of separate runs over road
+    cells (level 4); the length of the segment over road cells [m]; whether it starts
+    on a road cell)."""
+    length = math.hypot(x1 - x0, y1 - y0)
+    n = int(math.ceil(length / res)) + 1
+    step = length / n
+    top = 0
+    runs = 0
+    road_len = 0.0
+    prev_road = False
+    first_road = False
+    ny, nx = levels.shape
+    for k in range(n + 1):
+        t = k / n
+        col = int(math.floor((x0 + t * (x1 - x0) - ox) / res))
+        row = int(math.floor((y0 + t * (y1 - y0) - oy) / res))
+        if row < 0 or col < 0 or row >= ny or col >= nx:
+            return -1, runs, road_len, first_road
+        lv = levels[row, col]
+        if lv == 0 or lv > perm:
+            return -1, runs, road_len, first_road
+        if lv > top:
+            top = lv
+        is_road = lv == WALK_PERM_ROAD
+        if is_road:
+            road_len += step
+            if not prev_road:
+                runs += 1
+            if k == 0:
+                first_road = True
+        prev_road = is_road
+    return top, runs, road_len, first_road
+
+
+@njit(cache=True)
+def sidewalk_goal(
+    e, i, ped_pos, ped_goal, ped_home, ped_wander, goal_count, seeds, levels,
+    ox, oy, res, ped_level, cross_factor, radius,
+):  # fmt: skip
+    """The CARLA-like walker's next leg (:mod:`drlth.sim.walkers`).
+
+    The goal is uniform in the disc of radius ``ped_wander`` around home, on a cell no
+    higher than the home's walk level (a sidewalk walker's goals are on sidewalks; a
+    walker homed on the road, where a town had no other room, keeps the road's), and
+    the straight leg to it stays on sidewalks, shoulders and crosswalks (levels 1-3; so
+    the road is crossed only at the crossings in front of junctions). With probability
+    ``cross_factor`` the leg is a crossing between crossings instead: the goal is drawn
+    within twice that radius, its straight line must run over road cells (level 4) in
+    one stretch of at most ``WALK_MAX_CROSSING_M``, the pedestrian may enter them until
+    the next leg, and the goal becomes its home (it lives on the other side now). A
+    pedestrian whose body still overlaps the road (a crossing interrupted or just ended)
+    keeps that permission, for a leg that leaves the road for good. Up to 16 draws for
+    a crossing, then 16 for an ordinary leg; when none fits, the goal is the current
+    position (a new draw at the next step).
+    """
+    px = ped_pos[e, i, 0]
+    py = ped_pos[e, i, 1]
+    hx = ped_home[e, i, 0]
+    hy = ped_home[e, i, 1]
+    goal_count[e, i] += 1
+    cross = uniform(seeds[e], i, goal_count[e, i], 2) < cross_factor
+    # on the road when any part of its body overlaps a road cell
+    on_road = not disc_walkable(px, py, radius, levels, ox, oy, res, WALK_PERM_SIDEWALK)
+    home_level = 1
+    for lv in range(1, WALK_PERM_ROAD + 1):
+        home_level = lv
+        if point_walkable(hx, hy, levels, ox, oy, res, lv):
+            break
+    for phase in range(2 if cross else 1):
+        want_cross = cross and phase == 0
+        perm = WALK_PERM_ROAD if (want_cross or on_road) else WALK_PERM_SIDEWALK
+        if home_level > perm:
+            perm = home_level
+        radius = ped_wander[e, i] * (2.0 if want_cross else 1.0)
+        for _ in range(16):
+            goal_count[e, i] += 1
+            rr = radius * math.sqrt(uniform(seeds[e], i, goal_count[e, i], 0))
+            aa = 2.0 * math.pi * uniform(seeds[e], i, goal_count[e, i], 1)
+            cx = hx + rr * math.cos(aa)
+            cy = hy + rr * math.sin(aa)
+            if not point_walkable(cx, cy, levels, ox, oy, res, home_level):
+                continue
+            top, runs, road_len, starts_on_road = _segment_levels(
+                px, py, cx, cy, levels, ox, oy, res, perm
+            )
+            if top < 0:
+                continue
+            if want_cross:
+                # one crossing, about straight over (not a walk along the road)
+                if top < WALK_PERM_ROAD or runs != 1 or road_len > WALK_MAX_CROSSING_M:
+                    continue
+            elif runs > 1 or (runs == 1 and not starts_on_road):
+                continue  # off the road for good: no second stretch over it
+            ped_goal[e, i, 0] = cx
+            ped_goal[e, i, 1] = cy
+            ped_level[e, i] = perm
+            if want_cross:
+                ped_home[e, i, 0] = cx
+                ped_home[e, i, 1] = cy
+            return
+    ped_goal[e, i, 0] = px
+    ped_goal[e, i, 1] = py
+    ped_level[e, i] = WALK_PERM_ROAD if on_road else WALK_PERM_SIDEWALK
 
 
 @njit(cache=True)
@@ -320,10 +446,12 @@ def disc_free(
     n_placed: int,
     veh_pos: np.ndarray,  # [Mv, 2] float32
     veh_active: np.ndarray,  # [Mv] bool
+    perm: int = 255,  # largest walk level of the spot (1: sidewalk only; default: any)
 ) -> bool:
-    """True when a new pedestrian disc may spawn at (px, py): on walkable ground, clear of
-    the static boxes (0.1 m), the pedestrians placed so far (0.1 m) and the vehicles (3 m)."""
-    if not disc_allowed(px, py, r, walkable, ox, oy, res):
+    """True when a new pedestrian disc may spawn at (px, py): on walkable ground (walk
+    levels 1..``perm``), clear of the static boxes (0.1 m), the pedestrians placed so far
+    (0.1 m) and the vehicles (3 m)."""
+    if not disc_walkable(px, py, r, walkable, ox, oy, res, perm):
         return False
     for j in range(statics.shape[0]):
         b = statics[j]

@@ -64,6 +64,8 @@ def physics_step(
     ped_height,
     goal_seed,
     goal_reach,
+    walk_mode,
+    cross_factor,
     static_box,
     static_height,
     static_active,
@@ -100,8 +102,11 @@ def physics_step(
     :param pose: float64 [E, 3] robot pose, in/out; ``v_cmd``, ``w_cmd`` float64 [E].
     :param robot_box: (half length, half width, height) of the robot [m].
     :param ped: (pos, vel, radius, active, blocked, goal, home, wander, standing,
-        goal_count) arrays of the pedestrians [E, Mp, ...], in/out.
+        goal_count, level) arrays of the pedestrians [E, Mp, ...], in/out.
     :param goal_seed: uint64 [E] seeds of the pedestrian goal draws.
+    :param walk_mode: 0 road crowd, 1 CARLA-like sidewalk walkers
+        (:mod:`drlth.sim.walkers`); ``cross_factor`` the share of legs that cross
+        the road between crossings. ``walkable`` holds the walk levels.
     :param graph: the eight lane-graph arrays (``LaneGraph.arrays()``).
     :param veh: (lane, s, nchg, pos, yaw, speed, length, width, vdes, active) [E, Mv, ...].
     :param cyc: (lane, s, nchg, d, pos, yaw, speed, vdes, radius, active) [E, Mc, ...].
@@ -118,7 +123,8 @@ def physics_step(
         are split into that many chunks of consecutive envs, one per thread.
     """
     hl, hw, rh = robot_box
-    ped_pos, ped_vel, ped_radius, ped_active, blocked, goal, home, wander, standing, count = ped
+    ped_pos, ped_vel, ped_radius, ped_active, blocked = ped[:5]
+    goal, home, wander, standing, count, level = ped[5:]
     lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length, succ_offsets, succ = graph
     v_lane, v_s, v_nchg, v_pos, v_yaw, v_speed, v_length, v_width, v_vdes, v_active = veh
     c_lane, c_s, c_nchg, c_d, c_pos, c_yaw, c_speed, c_vdes, c_radius, c_active = cyc
@@ -144,7 +150,7 @@ def physics_step(
             for _ in range(n_sub):
                 integrate_env(
                     e, ped_pos, ped_vel, ped_radius, ped_active, blocked, static_box,
-                    static_active, walkable, ox, oy, res, sub_dt,
+                    static_active, walkable, ox, oy, res, sub_dt, level,
                 )  # fmt: skip
                 pack_env(
                     e, ped_pos, ped_radius, ped_active, ped_height,
@@ -179,7 +185,7 @@ def physics_step(
                 )  # fmt: skip
             goals_env(
                 e, ped_pos, goal, home, wander, ped_active, standing, blocked, count, goal_seed,
-                walkable, ox, oy, res, goal_reach,
+                walkable, ox, oy, res, goal_reach, level, walk_mode, cross_factor, ped_radius,
             )  # fmt: skip
             pack_env(
                 e, ped_pos, ped_radius, ped_active, ped_height,

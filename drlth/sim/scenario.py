@@ -64,7 +64,21 @@ class ScenarioConfig:
     ped_wander_radius_m: float = 8.0
     """Pedestrian goals are drawn within this radius of their home point."""
     crowd_model: str = "orca"
-    """Crowd model name (``orca`` or ``social_force``)."""
+    """Crowd model name (``orca`` or ``social_force``): the local avoidance."""
+    crowd: str = "sidewalk"
+    """Where the crowd walks (:mod:`drlth.sim.walkers`): ``sidewalk``, CARLA-like walkers
+    homed on sidewalks that cross at the crossings in front of junctions and, for a share
+    ``cross_factor`` of their legs, between them (the default of Table I's tasks); or
+    ``road``, the first build's crowd homed on and around the route, carriageway included
+    (the harder ``Task2Crowded`` variant and the density sweep)."""
+    cross_factor: float = 0.1
+    """Sidewalk crowd: probability that a new leg crosses the road between crossings
+    (CARLA's ``set_pedestrians_cross_factor``); calibrated in docs/EVALUATION.md."""
+    crosswalk_m: float = 4.0
+    """Depth of the crosswalk band in front of each junction [m]."""
+    ped_route_band_m: float | None = None
+    """Homes of the on-route share lie within this distance of the route, across it
+    (``None``: 6 m for the road crowd, 12 m for the sidewalk crowd)."""
     density: float | None = None
     """Normalised density of the sweep; when set, the episode is the 30 m x 8 m segment."""
 
@@ -91,6 +105,14 @@ class ScenarioConfig:
                 raise ConfigError(f"scenario.{name} must be in [0, 1], got {v}")
         if self.subgoal_spacing_m <= 0:
             raise ConfigError("scenario.subgoal_spacing_m must be positive")
+        if self.crowd not in ("sidewalk", "road"):
+            raise ConfigError(f"scenario.crowd must be sidewalk or road, got {self.crowd!r}")
+        if not 0.0 <= self.cross_factor <= 1.0:
+            raise ConfigError(f"scenario.cross_factor must be in [0, 1], got {self.cross_factor}")
+        if not (self.crosswalk_m >= 0 and math.isfinite(self.crosswalk_m)):
+            raise ConfigError("scenario.crosswalk_m must be a finite number >= 0")
+        if self.ped_route_band_m is not None and not self.ped_route_band_m > 0:
+            raise ConfigError("scenario.ped_route_band_m must be positive (or null)")
         if self.density is not None and not 0.0 <= self.density <= 1.0:
             raise ConfigError(f"scenario.density must be in [0, 1], got {self.density}")
 
@@ -139,6 +161,7 @@ def density_scenario(density: float, **overrides) -> ScenarioConfig:
         route_spread=0.0,
         ped_on_route_fraction=1.0,
         density=density,
+        crowd="road",
     )
     return replace(base, **overrides)
 

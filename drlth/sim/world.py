@@ -18,6 +18,7 @@ environment's trajectory does not depend on the batch it is stepped in.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass, field
 
 import numba
@@ -52,8 +53,28 @@ from drlth.sim.traffic.params import CyclistParams, VehicleParams
 from drlth.sim.traffic.spawn import spawn_cyclists, spawn_vehicles, write_env
 from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, TrafficState
 from drlth.sim.traffic.static import place_static_obstacles
+from drlth.sim.walkers import (
+    CROWD_MODES,
+    PERM_ROAD,
+    PERM_SIDEWALK,
+    WALK_SHOULDER,
+    WALK_SIDEWALK,
+    walk_levels,
+)
 
 WEATHERS = tuple(w.name.lower() for w in Weather)
+
+_WALK_LEVELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def walk_levels_cached(town, crosswalk_m: float) -> np.ndarray:
+    """:func:`~drlth.sim.walkers.walk_levels` of a town, computed once per town object
+    and crosswalk depth (held while the town is)."""
+    per_town = _WALK_LEVELS.setdefault(town, {})
+    key = float(crosswalk_m)
+    if key not in per_town:
+        per_town[key] = walk_levels(town.surface, town.resolution, key)
+    return per_town[key]
 
 
 @dataclass(frozen=True)
@@ -96,6 +117,18 @@ class WorldConfig:
     """Bounded attempts per agent when placing a scenario."""
     crowd_params: dict = field(default_factory=dict)
     """Overrides of the crowd model's parameters (keys of its params dataclass)."""
+    actuator: str = "lag"
+    """Robot actuator model: ``lag`` (first-order lag, then acceleration limits; the
+    default, DESIGN.md section 8) or ``ideal`` (the command is the velocity at once, as
+    in the first build)."""
+    actuator_tau_s: float = 0.1
+    """Time constant of the first-order lag from command to velocity [s]."""
+    accel_v: float = 1.5
+    """Largest linear acceleration [m/s^2] (a UGV of the AgileX Scout's class)."""
+    decel_v: float = 3.0
+    """Largest linear deceleration (braking) [m/s^2]."""
+    accel_w: float = 3.0
+    """Largest angular acceleration [rad/s^2]."""
 
     def __post_init__(self) -> None:
         if not (0 < self.physics_dt <= 0.05 + 1e-12):
@@ -112,6 +145,28 @@ class WorldConfig:
                 raise ConfigError(f"world.{name} must be a range 0 <= low <= high")
         if self.max_spawn_attempts < 1:
             raise ConfigError("world.max_spawn_attempts must be >= 1")
+        if self.actuator not in ("lag", "ideal"):
+            raise ConfigError(f"unknown world.actuator {self.actuator!r}; choose lag or ideal")
+        if not (self.actuator_tau_s >= 0 and math.isfinite(self.actuator_tau_s)):
+            raise ConfigError("world.actuator_tau_s must be a finite number >= 0")
+        for name in ("accel_v", "decel_v", "accel_w"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"world.{name} must be positive")
+
+    def actuate(
+        self, v: np.ndarray, w: np.ndarray, v_cmd: np.ndarray, w_cmd: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's velocities after one control period under commands (v_cmd, w_cmd)
+        from velocities (v, w): a first-order lag of time constant ``actuator_tau_s``,
+        then the acceleration limits. ``ideal`` returns the commands. The result is
+        held for the control period (the physics sub-steps integrate it exactly)."""
+        if self.actuator == "ideal":
+            return v_cmd, w_cmd
+        dt = self.control_dt
+        gain = 1.0 - math.exp(-dt / self.actuator_tau_s) if self.actuator_tau_s > 0 else 1.0
+        dv = np.clip(gain * (v_cmd - v), -self.decel_v * dt, self.accel_v * dt)
+        dw = np.clip(gain * (w_cmd - w), -self.accel_w * dt, self.accel_w * dt)
+        return v + dv, w + dw
 
 
 @dataclass
@@ -151,7 +206,9 @@ class World:
         self.num_envs = E = int(num_envs)
         self.town = town = load_town(scenario.town)
         self.drivable = np.ascontiguousarray(town.drivable, np.uint8)
-        self.walkable = np.ascontiguousarray(town.walkable, np.uint8)
+        # walk levels (drlth.sim.walkers): 0 none, 1 sidewalk, 2 shoulder, 3 crosswalk, 4 road
+        self.walkable = walk_levels_cached(town, scenario.crosswalk_m)
+        self.walk_mode = CROWD_MODES[scenario.crowd]
         self.occluder = np.ascontiguousarray(town.surface == Surface.VOID, np.uint8)
         self.lane_heading = np.asarray(town.lane_heading, np.float32)
         self.ox, self.oy = float(town.origin[0]), float(town.origin[1])
@@ -194,6 +251,7 @@ class World:
         self.ped_ignore_robot = np.zeros((E, Mp), bool)
         self.ped_goal_count = np.zeros((E, Mp), np.int64)
         self.ped_blocked = np.zeros((E, Mp), bool)
+        self.ped_level = np.full((E, Mp), PERM_ROAD, np.uint8)  # walk permission per leg
         # vehicles and cyclists
         self.traffic = TrafficState.empty(E, Mv, Mc)
         # static obstacles [E, Ms]
@@ -342,6 +400,12 @@ class World:
                 half_lane = self._half_lane = 0.5 * float(np.median(self.town.lane_width))
         clearance = cfg.spawn_clearance_m
         walkable, ox, oy, res = self.walkable, self.ox, self.oy, self.res
+        sidewalk = self.walk_mode == CROWD_MODES["sidewalk"] and not density
+        perm_home = WALK_SIDEWALK if sidewalk else PERM_ROAD
+        perm_fallback = WALK_SHOULDER if sidewalk else PERM_ROAD
+        band = sc.ped_route_band_m
+        if band is None:
+            band = 12.0 if sidewalk else 6.0
         r_lo, r_hi = cfg.ped_radius
         v_lo, v_hi = cfg.ped_speed
         standing = np.zeros(M, bool)
@@ -352,7 +416,7 @@ class World:
             pts, normals, s0, s1, clearance, r_lo, r_hi - r_lo, v_lo, v_hi - v_lo,
             sc.ped_standing_fraction, sc.ped_ignore_robot_fraction, min(n_pts - 1, 12),
             walkable, ox, oy, res, statics, veh_pos, veh_active, cfg.max_spawn_attempts,
-            placed, standing, vpref, ignore,
+            placed, standing, vpref, ignore, perm_home, perm_fallback, float(band),
         )  # fmt: skip
         if failed >= 0:
             raise SpawnError(
@@ -371,6 +435,7 @@ class World:
         self.ped_goal[e, :M] = placed[:, :2]
         self.ped_active[e, :M] = True
         self.ped_goal_count[e] = 0
+        self.ped_level[e] = PERM_SIDEWALK if sidewalk else PERM_ROAD
         # first goals: force a goal draw for everyone
         self.ped_blocked[e] = True
         self._update_goals(np.arange(e, e + 1))
@@ -386,6 +451,7 @@ class World:
                 int(e), self.ped_pos, self.ped_goal, self.ped_home, self.ped_wander,
                 self.ped_active, self.ped_standing, self.ped_blocked, self.ped_goal_count,
                 self.seed, self.walkable, self.ox, self.oy, self.res, 0.5,
+                self.ped_level, self.walk_mode, self.scenario.cross_factor, self.ped_radius,
             )  # fmt: skip
 
     def _crowd(self) -> tuple | None:
@@ -462,7 +528,7 @@ class World:
         return (
             self.ped_pos, self.ped_vel, self.ped_radius, self.ped_active, self.ped_blocked,
             self.ped_goal, self.ped_home, self.ped_wander, self.ped_standing,
-            self.ped_goal_count,
+            self.ped_goal_count, self.ped_level,
         )  # fmt: skip
 
     def step(self, action: np.ndarray, sense_into: tuple | None = None) -> StepOutcome:
@@ -475,8 +541,13 @@ class World:
         """
         cfg = self.config
         E = self.num_envs
-        v_cmd = action[:, 0].astype(np.float64)
-        w_cmd = action[:, 1].astype(np.float64)
+        v_cmd, w_cmd = cfg.actuate(
+            self.robot_v,
+            self.robot_w,
+            action[:, 0].astype(np.float64),
+            action[:, 1].astype(np.float64),
+        )
+        # Eq. 10's u: the robot's own linear acceleration over the control period
         u = (v_cmd - self.robot_v) / cfg.control_dt
         self.robot_v[:] = v_cmd
         self.robot_w[:] = w_cmd
@@ -499,6 +570,7 @@ class World:
             crowd, self.n_sub, self.sub_dt, self.robot_pose, v_cmd, w_cmd,
             (0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height),
             self._ped_arrays(), self.config.ped_height, self.seed, 0.5,
+            self.walk_mode, self.scenario.cross_factor,
             self.static_box, self.static_height, self.static_active,
             self.walkable, self.drivable, self.ox, self.oy, self.res,
             self.graph.arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(), tr.env_seed,
@@ -663,12 +735,15 @@ def _place_pedestrian_spots(
     rng, M, n_route, density, seg_lo, half_lane, pts, normals, s0, s1, clearance,
     r_lo, r_span, v_lo, v_span, f_stand, f_ignore, k_lo,
     walkable, ox, oy, res, statics, veh_pos, veh_active, max_attempts,
-    placed, standing, vpref, ignore,
+    placed, standing, vpref, ignore, perm, perm_fallback, band,
 ):  # fmt: skip
     """Draw and place the M pedestrians of a new episode from ``rng`` (a NumPy Generator:
     Numba's draws are NumPy's, from the same state). Per pedestrian: its radius, then
-    spots until one is free (``_ped_spot_free``): on the density segment, across the
-    route (the first ``n_route``) or around a route point; then standing, preferred
+    spots until one is free (``_ped_spot_free``, on walk levels 1..``perm``; when
+    ``perm_fallback`` differs, ``max_attempts`` more on levels 1..``perm_fallback``, then
+    ``max_attempts`` more anywhere walkable): on the
+    density segment, across the route within ``band`` metres of it (the first
+    ``n_route``) or around a route point; then standing, preferred
     speed, ignoring the robot. Uniforms are ``low + (high - low) * random()``, which is
     what ``Generator.uniform`` computes. Returns -1, or the index of the pedestrian that
     found no spot in ``max_attempts``."""
@@ -677,7 +752,13 @@ def _place_pedestrian_spots(
     for i in range(M):
         r = r_lo + r_span * rng.random()
         ok = False
-        for _attempt in range(max_attempts):
+        n_try = max_attempts if perm_fallback == perm else 3 * max_attempts
+        for _attempt in range(n_try):
+            pm = perm
+            if _attempt >= 2 * max_attempts:
+                pm = 255  # any walkable cell, as the road crowd
+            elif _attempt >= max_attempts:
+                pm = perm_fallback
             if density:
                 # the sweep's 30 m x 8 m segment, centred on the road centre line
                 k = int(min(n_pts - 1, seg_lo + (0.0 + DENSITY_SEGMENT_LENGTH_M * rng.random())))
@@ -687,7 +768,7 @@ def _place_pedestrian_spots(
                 on_normal = True
             elif i < n_route:
                 k = rng.integers(k_lo, n_pts)
-                a = -6.0 + 12.0 * rng.random()
+                a = -band + (2.0 * band) * rng.random()
                 bx = 0.0
                 by = 0.0
                 on_normal = True
@@ -700,7 +781,7 @@ def _place_pedestrian_spots(
                 on_normal = False
             if _ped_spot_free(
                 k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
-                walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active,
+                walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active, pm,
             ):  # fmt: skip
                 ok = True
                 break
@@ -716,7 +797,7 @@ def _place_pedestrian_spots(
 @njit(cache=True)
 def _ped_spot_free(
     k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
-    walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active,
+    walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active, perm,
 ):  # fmt: skip
     """Whether pedestrian i of radius r fits at pts[k] + a * (bx, by) (with (bx, by) the
     route normal at k when ``on_normal``): outside the robot's start clearance and free
@@ -728,7 +809,9 @@ def _ped_spot_free(
     p1 = pts[k, 1] + a * by
     if math.hypot(p0 - s0, p1 - s1) < clearance:
         return False
-    if not disc_free(p0, p1, r, walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active):
+    if not disc_free(
+        p0, p1, r, walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active, perm
+    ):
         return False
     placed[i, 0] = p0
     placed[i, 1] = p1

@@ -43,7 +43,7 @@ def _reference_step(w, v_cmd, w_cmd):
         for e in range(E):
             integrate_env(
                 e, w.ped_pos, w.ped_vel, w.ped_radius, w.ped_active, w.ped_blocked,
-                w.static_box, w.static_active, w.walkable, w.ox, w.oy, w.res, w.sub_dt,
+                w.static_box, w.static_active, w.walkable, w.ox, w.oy, w.res, w.sub_dt, w.ped_level,
             )  # fmt: skip
         w._pack_primitives()
         rb[:, 0, 0:3] = w.robot_pose
@@ -70,6 +70,7 @@ def _reference_step(w, v_cmd, w_cmd):
         goals_env(
             e, w.ped_pos, w.ped_goal, w.ped_home, w.ped_wander, w.ped_active, w.ped_standing,
             w.ped_blocked, w.ped_goal_count, w.seed, w.walkable, w.ox, w.oy, w.res, 0.5,
+            w.ped_level, w.walk_mode, w.scenario.cross_factor, w.ped_radius,
         )  # fmt: skip
     w._pack_primitives()
     w.steps += 1
@@ -93,7 +94,7 @@ def _fused_step(w, v_cmd, w_cmd, n_threads):
         crowd,
         w.n_sub, w.sub_dt, w.robot_pose, v_cmd, w_cmd,
         (0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height),
-        w._ped_arrays(), cfg.ped_height, w.seed, 0.5,
+        w._ped_arrays(), cfg.ped_height, w.seed, 0.5, w.walk_mode, w.scenario.cross_factor,
         w.static_box, w.static_height, w.static_active,
         w.walkable, w.drivable, w.ox, w.oy, w.res,
         w.graph.arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(), tr.env_seed,
@@ -109,6 +110,8 @@ def _fused_step(w, v_cmd, w_cmd, n_threads):
     [
         ("DRLTH/Town02-Task2-v0", {"weather": "random"}),
         ("DRLTH/Town03-Task2-v0", {}),
+        ("DRLTH/Town02-Task2Crowded-v0", {}),  # the road crowd
+        ("DRLTH/Town01-Task2-v0", {"scenario": {"cross_factor": 0.5}}),
         ("DRLTH/Density-0.3-v0", {}),  # no traffic at all: empty vehicle arrays
     ],
 )

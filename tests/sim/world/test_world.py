@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from drlth.errors import SpawnError
-from drlth.sim.geometry import disc_allowed, disc_box_distance
+from drlth.sim.geometry import disc_allowed, disc_box_distance, disc_walkable
 from drlth.sim.scenario import TABLE_I, density_scenario, sample_route, task_scenario
 from drlth.sim.world import World, WorldConfig
 
@@ -33,6 +33,11 @@ def test_no_agent_ends_inside_static_geometry(seed, v, w):
             for i in np.nonzero(world.ped_active[e])[0]:
                 p, r = world.ped_pos[e, i], world.ped_radius[e, i]
                 assert disc_allowed(p[0], p[1], r, world.walkable, world.ox, world.oy, world.res)
+                # and inside the area its current leg allows (sidewalk walkers: no road)
+                lv = world.ped_level[e, i]
+                assert disc_walkable(
+                    p[0], p[1], r, world.walkable, world.ox, world.oy, world.res, lv
+                )
                 for b in boxes:
                     assert disc_box_distance(p[0], p[1], r, *b) >= -1e-5
             tr = world.traffic
