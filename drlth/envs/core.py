@@ -20,6 +20,7 @@ from drlth.errors import ConfigError, SensorDataError
 from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
 from drlth.sim.scenario import ScenarioConfig
 from drlth.sim.sensors import SensorConfig
+from drlth.sim.towns import check_route_fits
 from drlth.sim.world import WEATHERS, World, WorldConfig
 
 #: Optional observation keys (docs/ARCHITECTURE.md).
@@ -102,6 +103,7 @@ class EnvCore:
         self.num_envs = E = int(num_envs)
         wc = config.world
         self.world = World(config.scenario, E, wc, SensorConfig())
+        check_route_fits(self.world.town, config.scenario)  # a clear error, not failed resets
         self.reward = RewardTracker(E, config.reward, wc.control_dt)
         T = config.history
         self.fpv = np.zeros((E, T, 84, 84), np.uint8)

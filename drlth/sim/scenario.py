@@ -96,13 +96,17 @@ class ScenarioConfig:
 
 
 def task_scenario(town: str, task: int, **overrides) -> ScenarioConfig:
-    """Table I's scenario for ``town`` and ``task`` (1 conventional, 2 crowded)."""
-    if town not in TOWNS:
-        raise ConfigError(
-            f"unknown town {town!r}; the tasks of Table I exist for {', '.join(TOWNS)}"
-        )
+    """Table I's scenario for ``town`` and ``task`` (1 conventional, 2 crowded).
+
+    A town without a Table I row (an imported map) gets Town02's task scaled by
+    its size: :func:`drlth.sim.towns.town_task_scenario`.
+    """
     if task not in (1, 2):
         raise ConfigError(f"unknown task {task!r}; Table I has tasks 1 and 2")
+    if town not in TOWNS:
+        from drlth.sim.towns import town_task_scenario  # it builds on this function
+
+        return replace(town_task_scenario(town, task), **overrides)
     p, c, v, length = TABLE_I[(town, task)]
     base = ScenarioConfig(
         town=town,
@@ -325,6 +329,15 @@ def sample_route(
             acc += lane_length[nxt]
         if ok:
             return route_from_lanes(town, lanes, start_s, length, spacing)
+    from drlth.sim.towns import longest_route_m
+
+    longest = longest_route_m(town)
+    if length > longest:
+        raise SpawnError(
+            f"no route of {length:.1f} m fits on {town.name}: the longest route its lane graph "
+            f"can host is {longest:.1f} m"
+        )
     raise SpawnError(
         f"could not find a route of {length:.1f} m on {town.name} in {max_attempts} attempts"
+        f" (the longest route its lane graph can host is {longest:.1f} m)"
     )
