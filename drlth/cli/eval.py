@@ -13,7 +13,17 @@ def register(sub) -> None:
     who.add_argument("--policy", help="classical planner: dwa, orca, route")
     who.add_argument("--checkpoint", help="trained checkpoint directory")
     p.add_argument("--method", help="method label in the records (default: policy name)")
-    p.add_argument("--town", nargs="+", default=["Town02"], help="towns (Table II cells)")
+    p.add_argument(
+        "--town",
+        nargs="+",
+        default=["Town02"],
+        help="towns (Table II cells): packaged or imported (drlth maps list)",
+    )
+    p.add_argument(
+        "--scenario",
+        metavar="FILE",
+        help="YAML mapping of scenario fields overriding every cell's (unknown keys are errors)",
+    )
     p.add_argument("--task", nargs="+", type=int, help="tasks 1 and/or 2 (Table II)")
     p.add_argument("--density", nargs="+", type=float, help="normalised densities 0.0..0.5")
     p.add_argument("--weather", default="", help="weather: sunny, night, fog, rain")
@@ -35,6 +45,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Handler of ``drlth eval``."""
+    from drlth.envs.registration import env_scenario
     from drlth.errors import ConfigError
     from drlth.eval.records import json_record
     from drlth.eval.runner import (
@@ -52,18 +63,35 @@ def run(args) -> int:
         pspec = PolicySpec("checkpoint", args.checkpoint)
     if not args.task and args.density is None:
         raise ConfigError("give --task K (Table II cells) or --density D (Tables III/IV)")
+    kwargs = {}
+    if args.scenario:
+        from drlth.sim.towns import read_scenario_file
+
+        kwargs["scenario"] = read_scenario_file(args.scenario)
     cells = []
     for d in args.density or []:
         if not 0.0 <= d <= 0.5 + 1e-9:
             raise ConfigError(f"--density must lie in [0, 0.5], got {d}")
         cells.append(
-            EnvSpec(density_env_id(d), town="Town02", density=round(d, 1), weather=args.weather)
+            EnvSpec(
+                density_env_id(d),
+                town="Town02",
+                density=round(d, 1),
+                weather=args.weather,
+                kwargs=kwargs,
+            )
         )
     for town in args.town if args.task else []:
         for k in args.task:
             if k not in (1, 2):
                 raise ConfigError(f"--task must be 1 or 2, got {k}")
-            cells.append(EnvSpec(task_env_id(town, k), town=town, task=k, weather=args.weather))
+            cells.append(
+                EnvSpec(
+                    task_env_id(town, k), town=town, task=k, weather=args.weather, kwargs=kwargs
+                )
+            )
+    for spec in cells:  # unknown towns, bad overrides, routes that do not fit: before any work
+        env_scenario(spec.env_id, kwargs.get("scenario"))
     all_rows, sums = [], []
     for spec in cells:
         rows, s = evaluate(

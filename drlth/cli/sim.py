@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import json
 
+#: Help of the ``--town`` and ``--scenario`` options.
+TOWN_HELP = "a packaged or imported town (drlth maps list); default Town02"
+SCENARIO_HELP = "YAML mapping of scenario fields overriding the task's (unknown keys are errors)"
+
 
 def _env_id(args) -> str:
     if getattr(args, "density", None) is not None:
@@ -11,14 +15,24 @@ def _env_id(args) -> str:
     return f"DRLTH/{args.town}-Task{args.task}-v0"
 
 
+def _overrides(args) -> dict:
+    from drlth.sim.towns import read_scenario_file
+
+    return read_scenario_file(args.scenario) if getattr(args, "scenario", None) else {}
+
+
 def _info(args) -> int:
+    import math
+
     import numpy as np
     from gymnasium.utils import seeding
 
+    from drlth.envs.registration import env_scenario
     from drlth.maps import load_town
-    from drlth.sim.scenario import TABLE_I, sample_route, task_scenario
+    from drlth.sim.scenario import TABLE_I, sample_route
+    from drlth.sim.towns import longest_route_m
 
-    sc = task_scenario(args.town, args.task)
+    sc = env_scenario(_env_id(args), _overrides(args))
     town = load_town(sc.town)
     lengths = []
     for seed in range(args.seeds):
@@ -26,6 +40,8 @@ def _info(args) -> int:
         rng.integers(0, 2**63 - 1)  # the world draws the episode seed first
         length = sc.route_length_m * (1.0 + sc.route_spread * float(rng.uniform(-1.0, 1.0)))
         lengths.append(sample_route(town, rng, length, sc.subgoal_spacing_m).length)
+    row = TABLE_I.get((sc.town, args.task))
+    longest = longest_route_m(town)
     rec = {
         "town": sc.town,
         "task": args.task,
@@ -35,13 +51,18 @@ def _info(args) -> int:
         "parked_cars": sc.parked_cars,
         "barriers": sc.barriers,
         "mean_route_length_m": round(float(np.mean(lengths)), 2),
-        "table_i_route_length_m": TABLE_I[(sc.town, args.task)][3],
+        "route_length_m": sc.route_length_m,
+        "table_i_route_length_m": row[3] if row else None,
+        "counts": "Table I" if row else "Town02's scaled by route length (docs/DECISIONS.md)",
+        "longest_route_m": None if math.isinf(longest) else round(longest, 2),
         "seeds": args.seeds,
     }
     if args.json:
         print(json.dumps(rec))
     else:
         for k, v in rec.items():
+            if k == "longest_route_m" and v is None:
+                v = "unbounded (the lane graph has loops)"
             print(f"{k:>24}: {v}")
     return 0
 
@@ -55,7 +76,7 @@ def _render(args) -> int:
     from drlth.planners import make_planner
 
     env = envs.make(_env_id(args), render_mode="rgb_array", extra_obs=("ranges", "agents"),
-                    weather=args.weather)  # fmt: skip
+                    weather=args.weather, scenario=_overrides(args))  # fmt: skip
     policy = make_planner(args.policy)
     obs, _ = env.reset(seed=args.seed)
     policy.reset(args.seed)
@@ -85,15 +106,17 @@ def register(sub) -> None:
     p = sub.add_parser("sim", help="inspect and render scenarios")
     s = p.add_subparsers(dest="sim", metavar="WHAT", required=True)
     pi = s.add_parser("info", help="scenario counts and mean route length over fixed seeds")
-    pi.add_argument("--town", default="Town02")
+    pi.add_argument("--town", default="Town02", help=TOWN_HELP)
     pi.add_argument("--task", type=int, default=1)
+    pi.add_argument("--scenario", metavar="FILE", help=SCENARIO_HELP)
     pi.add_argument("--seeds", type=int, default=50, help="routes sampled (seeds 0..N-1)")
     pi.add_argument("--json", action="store_true")
     pi.set_defaults(func=_info)
     pr = s.add_parser("render", help="animate an episode (top-down view + BEV + FPV) to a GIF")
-    pr.add_argument("--town", default="Town02")
+    pr.add_argument("--town", default="Town02", help=TOWN_HELP)
     pr.add_argument("--task", type=int, default=1)
     pr.add_argument("--density", type=float, default=None, help="a density-sweep level instead")
+    pr.add_argument("--scenario", metavar="FILE", help=SCENARIO_HELP)
     pr.add_argument("--seed", type=int, default=0)
     pr.add_argument("--policy", default="route", help="classical planner driving the robot")
     pr.add_argument("--weather", default="sunny")

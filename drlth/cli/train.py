@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import re
 import time
+from dataclasses import replace
 from pathlib import Path
+
+from drlth.errors import ConfigError
 
 
 def register(sub) -> None:
@@ -12,6 +16,16 @@ def register(sub) -> None:
     p.add_argument("config", help="YAML TrainConfig (unknown keys are errors)")
     p.add_argument("--resume", metavar="RUN", help="continue the run in directory RUN")
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/<config>-<time>)")
+    p.add_argument(
+        "--town",
+        help="train on this packaged or imported town: each curriculum stage "
+        "DRLTH/<Town>-Stage<k>-v0 or -Task<k>-v0 becomes DRLTH/TOWN-Task<k>-v0",
+    )
+    p.add_argument(
+        "--scenario",
+        metavar="FILE",
+        help="YAML mapping of scenario fields overriding every stage's (env_kwargs.scenario)",
+    )
     p.add_argument(
         "--max-updates", type=int, default=None, help="stop after this many updates (for tests)"
     )
@@ -24,13 +38,56 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+_STAGE_ID = re.compile(r"^DRLTH/(?P<town>.+)-(?:Task|Stage)(?P<k>[0-9]+)-v0$")
+
+
+def with_town_and_scenario(cfg, town: str | None, scenario_file: str | None):
+    """``cfg`` with its curriculum moved to ``town`` and ``scenario_file`` merged into
+    ``env_kwargs["scenario"]``; then every stage is checked (town known, overrides valid,
+    routes fit) before a run directory is made.
+
+    Stage k of the paper's curriculum is Task k on Town02, so ``--town NAME`` maps
+    ``DRLTH/<Town>-Stage<k>-v0`` and ``DRLTH/<Town>-Task<k>-v0`` to ``DRLTH/NAME-Task<k>-v0``.
+    :raises ConfigError: a stage without a town (a density level) or an unknown town.
+    """
+    from drlth.envs.registration import env_scenario
+
+    stages = cfg.curriculum.stages
+    if town is not None:
+        moved = []
+        for env_id in stages:
+            m = _STAGE_ID.match(env_id)
+            if m is None:
+                raise ConfigError(
+                    f"--town: curriculum stage {env_id!r} names no town and task "
+                    "(expected DRLTH/<Town>-Task<k>-v0 or DRLTH/<Town>-Stage<k>-v0)"
+                )
+            moved.append(f"DRLTH/{town}-Task{m['k']}-v0")
+        stages = tuple(moved)
+        cfg = replace(cfg, curriculum=replace(cfg.curriculum, stages=stages))
+    env_kwargs = dict(cfg.env_kwargs)
+    if scenario_file is not None:
+        from drlth.sim.towns import read_scenario_file
+
+        env_kwargs["scenario"] = {
+            **env_kwargs.get("scenario", {}),
+            **read_scenario_file(scenario_file),
+        }
+        cfg = replace(cfg, env_kwargs=env_kwargs)
+    for env_id in stages:
+        env_scenario(env_id, env_kwargs.get("scenario"))
+    return cfg
+
+
 def run(args) -> int:
     """Handler of ``drlth train``."""
     from drlth.config import load_dataclass, read_yaml
     from drlth.rl.config import TrainConfig
-    from drlth.rl.trainer import Trainer
 
     cfg = load_dataclass(TrainConfig, read_yaml(args.config))
+    cfg = with_town_and_scenario(cfg, args.town, args.scenario)
+    from drlth.rl.trainer import Trainer  # torch: after the cheap checks
+
     if args.resume:
         trainer = Trainer.resume(args.resume, cfg=cfg)
     else:

@@ -8,13 +8,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from drlth.envs.registration import ENV_IDS, base_config, register_all
+from drlth.envs.registration import ENV_IDS, base_config, register_all, register_town
 
 register_all()
 
 
 def make(env_id: str, **kwargs: Any):
-    """A single :class:`~drlth.envs.env.DRLTHEnv` of a registered id (clear error if unknown)."""
+    """A single :class:`~drlth.envs.env.DRLTHEnv` of an id (clear error if unknown).
+
+    ``DRLTH/<Town>-Task<1|2>-v0`` works for every town of :func:`drlth.maps.list_towns`,
+    imported ones included (:mod:`drlth.envs.registration`).
+    """
     from drlth.envs.env import DRLTHEnv
 
     return DRLTHEnv(config=base_config(env_id), **kwargs)
@@ -34,4 +38,4 @@ def make_vec(env_id: str, num_envs: int, seed: int | None = None, **kwargs: Any)
     return env
 
 
-__all__ = ["ENV_IDS", "make", "make_vec"]
+__all__ = ["ENV_IDS", "make", "make_vec", "register_town"]

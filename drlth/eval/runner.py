@@ -150,6 +150,10 @@ def make_env(spec: EnvSpec, obs_keys: tuple[str, ...]):
         kwargs["extra_obs"] = extra
     if spec.weather:
         kwargs["weather"] = spec.weather
+    if spec.env_id.startswith("DRLTH/"):
+        from drlth.envs.registration import base_config
+
+        base_config(spec.env_id)  # registers the id of an imported town with gymnasium
     try:
         return gymnasium.make(spec.env_id, **kwargs).unwrapped
     except gymnasium.error.Error as exc:
