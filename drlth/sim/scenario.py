@@ -337,7 +337,8 @@ def sample_route(
             f"no route of {length:.1f} m fits on {town.name}: the longest route its lane graph "
             f"can host is {longest:.1f} m"
         )
+    host = f" (the longest route its lane graph can host is {longest:.1f} m)"
     raise SpawnError(
         f"could not find a route of {length:.1f} m on {town.name} in {max_attempts} attempts"
-        f" (the longest route its lane graph can host is {longest:.1f} m)"
+        + (host if math.isfinite(longest) else "")
     )
