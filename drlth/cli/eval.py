@@ -24,6 +24,12 @@ def register(sub) -> None:
         metavar="FILE",
         help="YAML mapping of scenario fields overriding every cell's (unknown keys are errors)",
     )
+    p.add_argument(
+        "--crowd",
+        choices=("sidewalk", "road"),
+        help="where the crowd walks: sidewalk (the tasks' default, CARLA-like walkers) or road "
+        "(the harder crowded-road variant, as DRLTH/<Town>-Task2Crowded-v0)",
+    )
     p.add_argument("--task", nargs="+", type=int, help="tasks 1 and/or 2 (Table II)")
     p.add_argument("--density", nargs="+", type=float, help="normalised densities 0.0..0.5")
     p.add_argument("--weather", default="", help="weather: sunny, night, fog, rain")
@@ -68,6 +74,8 @@ def run(args) -> int:
         from drlth.sim.towns import read_scenario_file
 
         kwargs["scenario"] = read_scenario_file(args.scenario)
+    if args.crowd:
+        kwargs["scenario"] = {**kwargs.get("scenario", {}), "crowd": args.crowd}
     cells = []
     for d in args.density or []:
         if not 0.0 <= d <= 0.5 + 1e-9:

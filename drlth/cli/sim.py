@@ -7,6 +7,7 @@ import json
 #: Help of the ``--town`` and ``--scenario`` options.
 TOWN_HELP = "a packaged or imported town (drlth maps list); default Town02"
 SCENARIO_HELP = "YAML mapping of scenario fields overriding the task's (unknown keys are errors)"
+CROWD_HELP = "sidewalk (the tasks' default, CARLA-like walkers) or road (the crowded-road variant)"
 
 
 def _env_id(args) -> str:
@@ -18,7 +19,10 @@ def _env_id(args) -> str:
 def _overrides(args) -> dict:
     from drlth.sim.towns import read_scenario_file
 
-    return read_scenario_file(args.scenario) if getattr(args, "scenario", None) else {}
+    out = read_scenario_file(args.scenario) if getattr(args, "scenario", None) else {}
+    if getattr(args, "crowd", None):
+        out["crowd"] = args.crowd
+    return out
 
 
 def _info(args) -> int:
@@ -56,13 +60,27 @@ def _info(args) -> int:
         "counts": "Table I" if row else "Town02's scaled by route length (docs/DECISIONS.md)",
         "longest_route_m": None if math.isinf(longest) else round(longest, 2),
         "seeds": args.seeds,
+        "crowd": sc.crowd,
+        "cross_factor": sc.cross_factor,
     }
+    if args.exposure > 0:
+        from drlth.eval.runner import tuning_seeds
+        from drlth.sim.exposure import measure_exposure
+
+        # a ghost robot drives the route through the crowd (drlth.sim.exposure), on the
+        # first tuning seeds (never the evaluation seeds)
+        exp = measure_exposure(sc, tuning_seeds(args.exposure))
+        rec["exposure"] = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in exp.items()}
     if args.json:
         print(json.dumps(rec))
     else:
         for k, v in rec.items():
             if k == "longest_route_m" and v is None:
                 v = "unbounded (the lane graph has loops)"
+            if k == "exposure":
+                for kk, vv in v.items():
+                    print(f"{'exposure.' + kk:>24}: {vv}")
+                continue
             print(f"{k:>24}: {v}")
     return 0
 
@@ -109,6 +127,14 @@ def register(sub) -> None:
     pi.add_argument("--town", default="Town02", help=TOWN_HELP)
     pi.add_argument("--task", type=int, default=1)
     pi.add_argument("--scenario", metavar="FILE", help=SCENARIO_HELP)
+    pi.add_argument("--crowd", choices=("sidewalk", "road"), help=CROWD_HELP)
+    pi.add_argument(
+        "--exposure",
+        type=int,
+        default=10,
+        metavar="N",
+        help="episodes of the exposure statistics (drlth.sim.exposure); 0: skip",
+    )
     pi.add_argument("--seeds", type=int, default=50, help="routes sampled (seeds 0..N-1)")
     pi.add_argument("--json", action="store_true")
     pi.set_defaults(func=_info)
@@ -117,6 +143,7 @@ def register(sub) -> None:
     pr.add_argument("--task", type=int, default=1)
     pr.add_argument("--density", type=float, default=None, help="a density-sweep level instead")
     pr.add_argument("--scenario", metavar="FILE", help=SCENARIO_HELP)
+    pr.add_argument("--crowd", choices=("sidewalk", "road"), help=CROWD_HELP)
     pr.add_argument("--seed", type=int, default=0)
     pr.add_argument("--policy", default="route", help="classical planner driving the robot")
     pr.add_argument("--weather", default="sunny")

@@ -86,8 +86,8 @@ class EpisodeMetrics:
     ps_per_m: float  #: total |heading change| / path length [rad/m] (nan if no motion)
     min_ped_dist_m: float  #: [m], inf when no pedestrian
     discomfort_freq: float  #: share of steps with min_ped_dist < threshold
-    route_length_m: float = math.nan  #: length of the episode's route [m] (nan if unknown)
-    s_per_m: float = math.nan  #: time_s / route_length_m [s/m]
+    route_length_m: float | None = None  #: length of the episode's route [m] (None: unknown)
+    s_per_m: float | None = None  #: time_s / route_length_m [s/m] (None: unknown)
     v_end: float = math.nan  #: robot speed at the last row (at contact for a collision) [m/s]
 
 
@@ -152,8 +152,8 @@ def episode_metrics(
         ps_per_m=ps_per_m,
         min_ped_dist_m=mpd,
         discomfort_freq=disc,
-        route_length_m=float(route_length_m),
-        s_per_m=time_s / route_length_m if route_length_m > 0 else math.nan,
+        route_length_m=float(route_length_m) if route_length_m > 0 else None,
+        s_per_m=time_s / route_length_m if route_length_m > 0 else None,
         v_end=float(v[-1]) if v.size else math.nan,
     )
 

@@ -81,7 +81,7 @@ def test_vector_env_equals_single_envs_step_for_step(env_id, E, n):
 
 
 def test_actions_clipped_and_reported_nan_refused():
-    env = make("DRLTH/Town02-Task1-v0", history=1)
+    env = make("DRLTH/Town02-Task1-v0", history=1, world={"actuator": "ideal"})
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([5.0, -3.0], np.float32))
     assert info["action_clipped"] and info["v"] == 2.0 and info["w"] == -1.0
@@ -98,8 +98,13 @@ def test_info_reports_every_reward_term_and_total():
     terms = [info[f"r_{k}"] for k in ("d1", "d2", "time", "c", "b", "v", "w", "u")]
     assert r == pytest.approx(sum(terms))
     assert info["r_time"] == pytest.approx(-0.1)
-    assert info["r_w"] == pytest.approx(-0.5 * 0.2**2, rel=1e-5)
-    assert info["r_u"] == pytest.approx(-min(0.3, 0.1 * (1.0 / 0.1) ** 2))
+    # the actuator: from standstill, v is capped by the acceleration limit, w lags
+    cfg = env.unwrapped.world.config
+    assert info["v"] == pytest.approx(cfg.accel_v * cfg.control_dt)
+    assert info["w"] == pytest.approx(0.2 * (1 - np.exp(-cfg.control_dt / cfg.actuator_tau_s)))
+    assert info["r_w"] == pytest.approx(-0.5 * info["w"] ** 2, rel=1e-5)
+    # Eq. 10's u is the robot's own acceleration, 1.5 m/s^2 here (the command asked 10)
+    assert info["r_u"] == pytest.approx(-min(0.3, 0.1 * (info["v"] / 0.1) ** 2))
 
 
 def test_history_is_padded_with_the_first_frame():

@@ -163,10 +163,11 @@ def test_dwa_slows_down_next_to_pedestrians():
     p = make_planner("dwa")
     p.reset(0)
     obs = _obs(0.0)
-    obs["velocity"] = np.array([2.0, 0.0], np.float32)
+    # at 1.6 m/s the window reaches 1.9 m/s, and the braking sample 1.6 - 3.0 * 0.2 = 1.0
+    obs["velocity"] = np.array([1.6, 0.0], np.float32)
     free = p.act(obs)
     obs["agents"][0] = [0.0, 1.45, 0.0, 0.0, 0.3, 1, 1]  # standing 0.4 m beside the footprint
     near = p.act(obs)
     cap = 1.0 + (2.0 - 1.0) * 0.4 / 2.0  # ped_slow_v + (v_max - ped_slow_v) d / ped_slow_dist
-    assert free[0] == pytest.approx(2.0)
+    assert free[0] == pytest.approx(1.9)
     assert near[0] <= cap + 1e-6

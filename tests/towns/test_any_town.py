@@ -207,14 +207,48 @@ def test_train_refuses_too_small_town_before_making_a_run(towns, tmp_path, capsy
 
 def test_scenario_file_overrides_a_field_and_rejects_unknown_keys(towns, tmp_path, capsys):
     f = _write(tmp_path / "s.yaml", {"pedestrians": 7, "route_length_m": 30.0})
-    assert main(["sim", "info", "--town", "Ring", "--scenario", f, "--seeds", "20", "--json"]) == 0
+    assert (
+        main(
+            [
+                "sim",
+                "info",
+                "--town",
+                "Ring",
+                "--scenario",
+                f,
+                "--seeds",
+                "20",
+                "--json",
+                "--exposure",
+                "0",
+            ]
+        )
+        == 0
+    )
     rec = json.loads(capsys.readouterr().out)
     assert rec["pedestrians"] == 7 and rec["route_length_m"] == 30.0
     assert rec["cyclists"] == 1  # the Ring's Task 1 value, not overridden
     assert 24.0 <= rec["mean_route_length_m"] <= 36.0
     # the override rescues the small town: 12 m * 1.1 fits in 20 m
     f = _write(tmp_path / "short.yaml", {"route_length_m": 12.0, "route_spread": 0.1})
-    assert main(["sim", "info", "--town", "Stub", "--scenario", f, "--seeds", "10", "--json"]) == 0
+    assert (
+        main(
+            [
+                "sim",
+                "info",
+                "--town",
+                "Stub",
+                "--scenario",
+                f,
+                "--seeds",
+                "10",
+                "--json",
+                "--exposure",
+                "0",
+            ]
+        )
+        == 0
+    )
     assert json.loads(capsys.readouterr().out)["longest_route_m"] == 20.0
 
     bad = _write(tmp_path / "bad.yaml", {"pedestrians": 3, "pedestrianz": 3})
@@ -260,10 +294,29 @@ def test_every_command_runs_on_an_imported_town(towns, tmp_path, capsys):
     import drlth.envs as envs
 
     # sim info / render
-    assert main(["sim", "info", "--town", "Ring", "--task", "2", "--seeds", "5", "--json"]) == 0
+    assert (
+        main(
+            [
+                "sim",
+                "info",
+                "--town",
+                "Ring",
+                "--task",
+                "2",
+                "--seeds",
+                "5",
+                "--json",
+                "--exposure",
+                "1",
+            ]
+        )
+        == 0
+    )
     rec = json.loads(capsys.readouterr().out)
     assert rec["pedestrians"] == 29 and rec["table_i_route_length_m"] is None
     assert rec["longest_route_m"] is None  # unbounded
+    assert rec["crowd"] == "sidewalk" and rec["exposure"]["episodes"] == 1
+    assert rec["exposure"]["entries_per_100m"] >= 0.0
     gif = tmp_path / "ring.gif"
     argv = ["sim", "render", "--town", "Ring", "--task", "2", "--steps", "6", "--out", str(gif)]
     assert main(argv) == 0 and gif.stat().st_size > 0

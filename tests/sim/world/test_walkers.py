@@ -1,5 +1,6 @@
 """The CARLA-like walker model (drlth.sim.walkers) and the robot's actuator model."""
 
+import json
 import math
 
 import numpy as np
@@ -7,7 +8,6 @@ import pytest
 
 from drlth.errors import ConfigError
 from drlth.maps.town import Surface
-from drlth.sim.exposure import measure_exposure
 from drlth.sim.geometry import disc_walkable, point_allowed, point_walkable
 from drlth.sim.scenario import task_scenario
 from drlth.sim.walkers import (
@@ -140,13 +140,19 @@ def test_same_seed_same_sidewalk_episode():
     assert np.array_equal(a, b) and np.array_equal(la, lb)
 
 
-def test_exposure_of_the_road_crowd_exceeds_the_sidewalk_crowd():
-    seeds = [990_000, 990_001]
-    side = measure_exposure(task_scenario("Town02", 2), seeds)
-    road = measure_exposure(task_scenario("Town02", 2, crowd="road"), seeds)
+def test_sim_info_exposure_of_the_road_crowd_exceeds_the_sidewalk_crowd(capsys):
+    from drlth.cli.main import main
+
+    recs = {}
+    for crowd in ("sidewalk", "road"):
+        argv = ["sim", "info", "--town", "Town02", "--task", "2", "--seeds", "2"]
+        assert main(argv + ["--crowd", crowd, "--exposure", "2", "--json"]) == 0
+        recs[crowd] = json.loads(capsys.readouterr().out)
+    side, road = recs["sidewalk"]["exposure"], recs["road"]["exposure"]
+    assert recs["road"]["crowd"] == "road" and side["episodes"] == 2
     assert road["entries_per_100m"] > 3 * side["entries_per_100m"]
     assert road["near_route_share"] > side["near_route_share"]
-    assert side["on_road_share"] < 0.05 < road["on_road_share"]
+    assert road["on_road_share"] > 0.3 > side["on_road_share"]
 
 
 def test_scenario_rejects_bad_walker_settings():

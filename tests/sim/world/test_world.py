@@ -71,8 +71,9 @@ def test_routes_match_table_i_lengths_within_10_percent():
             assert abs(np.mean(lengths) - target) / target < 0.10
 
 
-def test_pedestrians_crowd_the_road_where_the_robot_drives():
-    world = World(task_scenario("Town02", 2), 1)
+@pytest.mark.parametrize("crowd", ["road", "sidewalk"])
+def test_pedestrians_crowd_the_road_where_the_robot_drives(crowd):
+    world = World(task_scenario("Town02", 2, crowd=crowd), 1)
     on_road = []
     for seed in range(5):
         world.reset_env(0, np.random.default_rng(seed))
@@ -82,7 +83,10 @@ def test_pedestrians_crowd_the_road_where_the_robot_drives():
         cells = world.town.world_to_cell(P)
         road = world.drivable[cells[:, 0], cells[:, 1]] > 0
         on_road.append(np.mean(road & (d < 6.0)))
-    assert np.mean(on_road) > 0.3  # a third of the crowd stands or walks on the route's road
+    if crowd == "road":  # a third of the crowd stands or walks on the route's road
+        assert np.mean(on_road) > 0.3
+    else:  # the sidewalk crowd starts on sidewalks
+        assert np.mean(on_road) == 0.0
 
 
 def test_same_seed_same_world_trajectories():

@@ -165,7 +165,7 @@ def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
         )
         got = _ped_spot_free(
             k, a, bx, by, on_normal, pts, normals, s0, s1, w.config.spawn_clearance_m, r,
-            w.walkable, w.ox, w.oy, w.res, statics, placed, n, veh_pos, veh_active,
+            w.walkable, w.ox, w.oy, w.res, statics, placed, n, veh_pos, veh_active, 255,
         )  # fmt: skip
         assert got == want
         outcomes[int(got)] += 1
