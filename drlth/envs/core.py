@@ -15,7 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from drlth.config import load_dataclass
-from drlth.envs.reward import TERMS, RewardConfig, RewardTracker, total
+from drlth.envs.reward import TERMS, RewardConfig, RewardTracker, closest_approach, total
 from drlth.errors import ConfigError, SensorDataError
 from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
 from drlth.sim.scenario import ScenarioConfig
@@ -198,6 +198,7 @@ class EnvCore:
         """One control step of every env. Returns (rewards, terminated, truncated, info arrays)."""
         a, was_clipped = self.check_action(actions)
         w = self.world
+        target = w.goal_world()  # [E, 2] the step's target (before a subgoal switch)
         out = w.step(a, sense_into=self._sense_buffers())
         T = self.config.history
         if T > 1:
@@ -206,6 +207,14 @@ class EnvCore:
         self.fpv[:, -1] = self._fpv_now
         self.bev[:, -1] = self._bev_now
         collided = out.collision != NO_COLLISION
+        # Eq. 4 on reaching: closest approach to the reached target on the robot's heading
+        rel = target - w.robot_pose[:, :2]  # [E, 2] world frame
+        cy, sy = np.cos(w.robot_pose[:, 2]), np.sin(w.robot_pose[:, 2])
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        along = cy * rel[:, 0] + sy * rel[:, 1]  # [m] robot frame, ahead > 0
+        lateral = -sy * rel[:, 0] + cy * rel[:, 1]
+        safe = np.maximum(d, 1e-12)
+        approach = closest_approach(d, along / safe, lateral / safe)
         terms = self.reward.step(
             out.d_target,
             out.switched,
@@ -215,6 +224,8 @@ class EnvCore:
             w.robot_v,
             w.robot_w,
             out.u,
+            reached=out.switched | out.success,
+            approach=approach,
         )
         reward = total(terms)
         success = out.success & ~collided

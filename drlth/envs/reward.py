@@ -10,7 +10,8 @@ r"""The DRL-TH reward, Eq. 2-10 of the paper, vectorised over environments.
 - Eq. 3: :math:`R_{d1} = 1 \cdot (d_o - d_n)`, :math:`d_o` the distance to the
   target recorded at the last refresh, :math:`d_n` the current one; set to 0
   when :math:`|R_{d1}| > 0.9`.
-- Eq. 4: :math:`R_{d2} = \max(0, 6 - 12 d_g)`.
+- Eq. 4: :math:`R_{d2} = \max(0, 6 - 12 d_g)`, paid once, on the step a target is
+  reached, with :math:`d_g` the closest approach to the target point (below).
 - Eq. 5: :math:`R_{time} = -0.1` per decision step.
 - Eq. 6: :math:`R_c = -10` on collision (leaving the road included).
 - Eq. 7: :math:`R_b = -0.1` per step while driving against the lane direction.
@@ -27,6 +28,18 @@ Decisions where the paper is silent (DESIGN.md section 3):
   steps of CARLA's 0.05 s), whatever the control period. The refresh happens
   after the step's reward, so the reward of the k-th step after a refresh is
   the progress made over those k steps.
+- **R_d2 (Eq. 4) is paid on reaching a target, with d_g the closest approach**
+  (``d2_mode: reach``, DESIGN.md section 8). Read literally, per step with d_g the
+  distance, Eq. 4 is positive only within 0.5 m of the target, but a subgoal switches
+  at 2.0 m and the final goal ends the episode at 1.5 m (``WorldConfig``), so the term
+  was always 0. On the step a subgoal switches or the final goal is reached, d_g is
+  the closest approach to the target point of the robot continuing on its heading:
+  :math:`d |\sin\beta|` (:math:`\beta` its bearing in the robot frame) when the
+  point is ahead, :math:`d` when it is behind (:func:`closest_approach`). Driving
+  straight at the point earns 6, a 0.5 m miss 0: still "a continuous reward that
+  incentivises approaching" the point, reachable under any reach radius, and paid
+  once per target, so it does not reward lingering near it (a per-step ramp would pay
+  a slow robot more). ``d2_mode: per_step`` keeps the literal per-step form.
 - "Driving against traffic" means the robot's heading differs from the lane
   direction under its centre by more than 90 degrees; junctions and cells with
   no lane direction never count.
@@ -35,6 +48,7 @@ Decisions where the paper is silent (DESIGN.md section 3):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -58,6 +72,10 @@ class RewardConfig:
     """Eq. 4 offset."""
     d2_slope: float = 12.0
     """Eq. 4 slope [1/m]."""
+    d2_mode: Literal["reach", "per_step"] = "reach"
+    """When Eq. 4 is paid (*decision*, module docstring): ``reach``, once on reaching a
+    target with d_g the closest approach; ``per_step``, the literal form (every step,
+    d_g the distance), which a 2.0 m / 1.5 m reach radius makes always 0."""
     time: float = -0.1
     """Eq. 5, per decision step."""
     collision: float = -10.0
@@ -82,6 +100,18 @@ class RewardConfig:
             raise ConfigError("reward.d1_refresh_s must be positive")
         if self.d1_guard <= 0:
             raise ConfigError("reward.d1_guard must be positive")
+        if self.d2_mode not in ("reach", "per_step"):
+            raise ConfigError(f"reward.d2_mode must be 'reach' or 'per_step', got {self.d2_mode!r}")
+
+
+def closest_approach(d: np.ndarray, cos_b: np.ndarray, sin_b: np.ndarray) -> np.ndarray:
+    """Closest approach [m] to a point at distance ``d`` and bearing b (robot frame) of a robot
+    that keeps its heading: ``d |sin b|`` when the point is ahead (cos b > 0), else ``d``.
+
+    Shapes: all [E].
+    """
+    d = np.asarray(d, np.float64)
+    return np.where(np.asarray(cos_b) > 0.0, d * np.abs(np.asarray(sin_b, np.float64)), d)
 
 
 class RewardTracker:
@@ -113,6 +143,8 @@ class RewardTracker:
         v: np.ndarray,
         w: np.ndarray,
         u: np.ndarray,
+        reached: np.ndarray | None = None,
+        approach: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
         """Reward terms of one decision step, all shaped [E].
 
@@ -122,12 +154,21 @@ class RewardTracker:
         :param collided: a collision (any class) happened during the step.
         :param wrong_way: the robot drives against the lane direction.
         :param v: applied linear velocity [m/s]; ``w`` angular [rad/s]; ``u`` acceleration [m/s^2].
+        :param reached: bool, the step's target was reached (subgoal switched or final goal
+            reached); needed with ``d2_mode: reach``.
+        :param approach: the closest approach d_g of Eq. 4 to the reached target [m]
+            (:func:`closest_approach`); needed with ``d2_mode: reach``.
         :returns: mapping term name (see :data:`TERMS`) -> reward [E].
         """
         c = self.config
         d1 = c.d1_scale * (self.d_o - d_target)
         d1 = np.where(np.abs(d1) > c.d1_guard, 0.0, d1)
-        d2 = np.maximum(0.0, c.d2_max - c.d2_slope * d_target)
+        if c.d2_mode == "per_step":
+            d2 = np.maximum(0.0, c.d2_max - c.d2_slope * d_target)
+        else:
+            if reached is None or approach is None:
+                raise ValueError("reward.d2_mode 'reach' needs the reached and approach arrays")
+            d2 = np.where(reached, np.maximum(0.0, c.d2_max - c.d2_slope * approach), 0.0)
         terms = {
             "d1": d1,
             "d2": d2,
