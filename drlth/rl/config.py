@@ -45,6 +45,12 @@ class PPOConfig:
     """Stop the epoch loop when approx. KL exceeds 1.5 * target_kl (off when null)."""
     normalize_advantage: bool = True
     """Normalise advantages per minibatch (mean 0, std 1)."""
+    normalize_returns: bool = True
+    """Divide the learner's rewards by the running std of the discounted return
+    (:mod:`drlth.rl.normalize`, SB3's ``VecNormalize(norm_reward=True)``); value targets and
+    advantages are then in scaled units, while logs, episode returns and evaluation keep the
+    true reward (*decision*, issue 13: unscaled returns of tens made the value loss dominate
+    the shared trunk's gradient, docs/TRAINING.md)."""
 
     def __post_init__(self) -> None:
         if self.n_steps % self.chunk_len:

@@ -32,6 +32,7 @@ COLUMNS = (
     "gradient_steps",
     "kl_stopped",
     "steps_per_s",
+    "return_scale",
 )
 
 

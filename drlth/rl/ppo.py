@@ -32,6 +32,7 @@ import torch
 from drlth.history import FrameHistory
 from drlth.rl.config import PPOConfig
 from drlth.rl.guards import TrainingError, check_finite_obs
+from drlth.rl.normalize import ReturnNormalizer
 from drlth.rl.storage import FrameRolloutStorage, compute_gae
 from drlth.rl.vecinfo import REWARD_TERMS, final_info_value, final_obs_rows, step_terms
 
@@ -290,6 +291,7 @@ def collect(
     gamma: float,
     generator: torch.Generator,
     threads: int = 0,
+    normalizer: ReturnNormalizer | None = None,
 ) -> tuple[np.ndarray, list[Episode]]:
     """Fill ``storage`` with one rollout, encoding only the newest frame per step.
 
@@ -300,18 +302,23 @@ def collect(
     :param env: a VectorEnv with same-step autoreset.
     :param generator: torch RNG of the action noise.
     :param threads: torch threads while collecting (0: leave the current setting).
+    :param normalizer: when given, it observes every reward, and the stored rewards (the
+        learner's) are the env's divided by its scale after the rollout (plus the truncation
+        bootstrap, already in the critic's units); the episodes' returns stay the env's own.
     :returns: (last_value [E] for GAE, finished episodes).
     :raises SensorDataError: on a non-finite observation.
     """
     with torch_threads(threads), torch.inference_mode():
-        return _collect(env, model, storage, state, gamma, generator)
+        return _collect(env, model, storage, state, gamma, generator, normalizer)
 
 
-def _collect(env, model, storage, state, gamma, generator):
+def _collect(env, model, storage, state, gamma, generator, normalizer):
     model.eval()
     E = storage.num_envs
     episodes: list[Episode] = []
     std = torch.exp(model.log_std)
+    raw = np.zeros((storage.n_steps, E))  # the env's rewards
+    bootstrap = np.zeros((storage.n_steps, E))  # gamma V(final obs) on truncation
     for t in range(storage.n_steps):
         obs = state.obs
         storage.put_obs(t, obs, state.age)
@@ -336,7 +343,10 @@ def _collect(env, model, storage, state, gamma, generator):
         reward = np.asarray(reward, np.float64)
         if not np.all(np.isfinite(reward)):
             raise TrainingError(f"the env returned a non-finite reward at step {t}: {reward}")
-        boot = reward.copy()
+        raw[t] = reward
+        if normalizer is not None:
+            normalizer.observe(reward, done)
+        boot = np.zeros(E)
         trunc_rows = np.flatnonzero(truncated & ~terminated)
         if trunc_rows.size:
             fo = final_obs_rows(info, trunc_rows)
@@ -348,8 +358,9 @@ def _collect(env, model, storage, state, gamma, generator):
                 torch.from_numpy(np.asarray(fo["velocity"], np.float32)),
                 torch.from_numpy(np.asarray(fo["goal"], np.float32)),
             ).value
-            boot[trunc_rows] += gamma * v_final.numpy()
-        storage.put_step(t, action_np, logp.numpy(), out.value.numpy(), boot, done)
+            boot[trunc_rows] = gamma * v_final.numpy()
+        bootstrap[t] = boot
+        storage.put_step(t, action_np, logp.numpy(), out.value.numpy(), reward + boot, done)
 
         # episode bookkeeping (undiscounted return of the env's own reward)
         state.ep_return += reward
@@ -377,6 +388,9 @@ def _collect(env, model, storage, state, gamma, generator):
                 v[rows] = 0.0
         state.age = np.where(done, 0, state.age + 1)
         state.obs = next_obs
+
+    if normalizer is not None:  # the learner's rewards (logs keep the env's)
+        storage.rewards[:] = raw / normalizer.scale + bootstrap
 
     # value of the observation after the rollout (not pushed: the next rollout pushes it)
     obs = state.obs

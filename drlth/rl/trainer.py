@@ -44,6 +44,7 @@ from drlth.rl.checkpoint import (
 from drlth.rl.config import TrainConfig
 from drlth.rl.curriculum import Curriculum
 from drlth.rl.logger import RunLogger
+from drlth.rl.normalize import ReturnNormalizer
 from drlth.rl.ppo import Episode, RolloutState, advantages, collect, update
 from drlth.rl.storage import FrameRolloutStorage
 from drlth.rl.vecinfo import REWARD_TERMS
@@ -116,6 +117,9 @@ class Trainer:
         self.rng = np.random.default_rng(cfg.seed)
         self.torch_gen = torch.Generator().manual_seed(cfg.seed)
         self.curriculum = Curriculum(cfg.curriculum)
+        self.normalizer = (
+            ReturnNormalizer(cfg.num_envs, cfg.ppo.gamma) if cfg.ppo.normalize_returns else None
+        )
         self.global_step = 0
         self.updates = 0
         self.episodes = 0
@@ -203,6 +207,8 @@ class Trainer:
         self.env = self._make_env(reset_seed)
         obs, _info = self.env.reset(seed=reset_seed)
         self.state = RolloutState.start(obs, self.cfg.history)
+        if self.normalizer is not None:  # new episodes: their returns restart
+            self.normalizer.ret[:] = 0.0
         fpv_shape = obs["fpv"].shape[2:]
         bev_shape = obs["bev"].shape[2:]
         self.storage = FrameRolloutStorage(
@@ -225,6 +231,7 @@ class Trainer:
             c.ppo.gamma,
             self.torch_gen,
             threads=c.collect_threads,
+            normalizer=self.normalizer,
         )
         advantages(self.storage, last_value, c.ppo)
         stats = update(self.model, self.optimizer, self.storage, c.ppo, self.rng)
@@ -257,6 +264,7 @@ class Trainer:
             "sr": float(np.mean([e.success for e in episodes])) if episodes else nan,
             "rolling_sr": self.curriculum.rolling_sr(),
             "steps_per_s": sps,
+            "return_scale": self.normalizer.scale if self.normalizer is not None else 1.0,
         }
         for k in REWARD_TERMS:
             vals = [e.terms[k] for e in episodes if k in e.terms]
@@ -327,6 +335,9 @@ class Trainer:
         arrays["prefix_fpv"] = self.storage.fpv[:, :P]
         arrays["prefix_bev"] = self.storage.bev[:, :P]
         arrays["torch_rng"] = self.torch_gen.get_state().numpy()
+        return_norm = None
+        if self.normalizer is not None:
+            return_norm, arrays["return_norm_ret"] = self.normalizer.state_dict()
         env_state = None
         if hasattr(self.env, "get_state"):
             env_state = split_arrays(self.env.get_state(), arrays, "env")
@@ -341,6 +352,7 @@ class Trainer:
             "curriculum": self.curriculum.state_dict(),
             "numpy_rng": self.rng.bit_generator.state,
             "env_state": env_state,
+            "return_norm": return_norm,
             "hist_dtype": str(st.fr_hist.window.dtype) if st.fr_hist.window is not None else None,
         }
         return save_checkpoint(
@@ -364,6 +376,8 @@ class Trainer:
             self.global_step = int(s["global_step"])
             self.updates = int(s["updates"])
             self.episodes = int(s["episodes"])
+            if self.normalizer is not None and s.get("return_norm") is not None:
+                self.normalizer.load_state_dict(s["return_norm"], a["return_norm_ret"])
         except (KeyError, RuntimeError, ValueError, TypeError) as exc:
             raise CheckpointError(f"checkpoint {ckpt.path} does not fit this run: {exc}") from None
         stage = self.curriculum.stage
