@@ -26,6 +26,8 @@ COLUMNS = (
     "entropy",
     "approx_kl",
     "clip_fraction",
+    "std_v",
+    "std_w",
     "loss",
     "grad_norm",
     "explained_variance",

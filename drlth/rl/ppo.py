@@ -43,6 +43,7 @@ __all__ = [
     "collect",
     "compute_gae",
     "evaluate_batch",
+    "explained_variance",
     "gaussian_logp_entropy",
     "ppo_loss",
     "update",
@@ -65,6 +66,17 @@ def gaussian_logp_entropy(
     return logp, entropy
 
 
+def explained_variance(y_pred: np.ndarray, y_true: np.ndarray) -> float:
+    """``1 - Var[y_true - y_pred] / Var[y_true]`` (NaN when ``y_true`` is constant), as SB3.
+
+    1: the critic predicts the returns exactly; 0: no better than their mean; < 0: worse.
+    """
+    y_true = np.asarray(y_true, np.float64).ravel()
+    y_pred = np.asarray(y_pred, np.float64).ravel()
+    var_y = float(np.var(y_true))
+    return float("nan") if var_y == 0 else 1.0 - float(np.var(y_true - y_pred)) / var_y
+
+
 @dataclass
 class LossStats:
     """Scalars of one minibatch (Python floats)."""
@@ -75,6 +87,10 @@ class LossStats:
     approx_kl: float
     clip_fraction: float
     loss: float
+    std_v: float
+    """Policy std of v [m/s] (mean over the minibatch)."""
+    std_w: float
+    """Policy std of w [rad/s] (mean over the minibatch)."""
 
 
 def ppo_loss(
@@ -109,6 +125,7 @@ def ppo_loss(
     with torch.no_grad():
         approx_kl = torch.mean((ratio - 1) - log_ratio).item()
         clip_fraction = torch.mean((torch.abs(ratio - 1) > cfg.clip_range).float()).item()
+        std = torch.exp(log_std.detach()).expand_as(mean).reshape(-1, 2).mean(0)
     stats = LossStats(
         policy_loss=policy_loss.item(),
         value_loss=value_loss.item(),
@@ -116,6 +133,8 @@ def ppo_loss(
         approx_kl=approx_kl,
         clip_fraction=clip_fraction,
         loss=loss.item(),
+        std_v=float(std[0]),
+        std_w=float(std[1]),
     )
     return loss, stats
 
@@ -166,8 +185,9 @@ def update(
     rule: approx. KL > 1.5 * target_kl, checked before the step) ends the update.
 
     :raises TrainingError: on a non-finite loss or gradient (nothing is applied).
-    :returns: mean losses, approx. KL, entropy, clip fraction, explained variance,
-        grad norm and the number of gradient steps.
+    :returns: means over the gradient steps of the losses, approx. KL, entropy, clip
+        fraction, policy std (``std_v``, ``std_w``) and grad norm; the explained variance of
+        the rollout's values; the number of gradient steps.
     """
     model.train()
     chunks = storage.chunks(cfg.chunk_len)
@@ -207,11 +227,8 @@ def update(
     out = {k: float(np.mean(v)) for k, v in hist.items()}
     out["gradient_steps"] = float(steps)
     out["kl_stopped"] = float(stop)
-    y, yhat = storage.returns.ravel(), storage.values.ravel()
-    var_y = float(np.var(y))
-    out["explained_variance"] = (
-        float("nan") if var_y == 0 else 1.0 - float(np.var(y - yhat)) / var_y
-    )
+    # of the rollout's values (before this update) against its GAE returns, as SB3
+    out["explained_variance"] = explained_variance(storage.values, storage.returns)
     return out
 
 
