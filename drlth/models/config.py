@@ -46,8 +46,13 @@ class ModelConfig:
     """Width of the velocity FC layer (*decision*)."""
     latent_dim: int = 128
     """Width of F_z (paper: 128)."""
-    log_std_init: float = -0.5
-    """Initial log-std of the Gaussian policy, both actions (*decision*)."""
+    log_std_init: float | tuple[float, float] = -0.5
+    """Initial log-std of the Gaussian policy: one number for both actions or (v, w)
+    (*decision*)."""
+    state_std: bool = False
+    """Make the policy's log-std depend on the state: ``log_std + FC(F_z)``, the FC layer
+    zero-initialised so that it starts as the state-independent one (*decision*: off; the
+    paper's Actions module outputs the two means only, docs/DECISIONS.md)."""
     v_max: float = 2.0
     """Upper bound of the linear velocity [m/s]; mean v = v_max * sigmoid(.)."""
     w_max: float = 1.0
@@ -74,6 +79,9 @@ class ModelConfig:
             bad("temporal_lambda", "must be non-negative")
         if self.v_max <= 0.0 or self.w_max <= 0.0:
             bad("v_max", "v_max and w_max must be positive")
+        stds = self.log_std_init if isinstance(self.log_std_init, tuple) else (self.log_std_init,)
+        if not all(-6.0 <= float(x) <= 1.0 for x in stds):
+            bad("log_std_init", "each log-std must lie in [-6, 1]")
         if self.single_cluster_softmax not in ("nodes", "clusters"):
             bad("single_cluster_softmax", "must be 'nodes' or 'clusters'")
 

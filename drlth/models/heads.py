@@ -72,9 +72,14 @@ class ActorCriticHead(nn.Module):
         nn.init.zeros_(self.critic.bias)
 
     def forward(
-        self, context: torch.Tensor, velocity: torch.Tensor, goal: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """:returns: (mean [B, 2] inside [0, v_max] x [-w_max, w_max], value [B])."""
+        self,
+        context: torch.Tensor,
+        velocity: torch.Tensor,
+        goal: torch.Tensor,
+        return_latent: bool = False,
+    ) -> tuple[torch.Tensor, ...]:
+        """:returns: (mean [B, 2] inside [0, v_max] x [-w_max, w_max], value [B]), and F_z
+        [B, 128] last when ``return_latent``."""
         vel = velocity.to(torch.float32) / torch.tensor(
             [self.v_max, self.w_max], dtype=torch.float32, device=velocity.device
         )
@@ -91,4 +96,5 @@ class ActorCriticHead(nn.Module):
         mean = torch.stack(
             [self.v_max * torch.sigmoid(raw[:, 0]), self.w_max * torch.tanh(raw[:, 1])], dim=-1
         )
-        return mean, self.critic(f_z).squeeze(-1)
+        value = self.critic(f_z).squeeze(-1)
+        return (mean, value, f_z) if return_latent else (mean, value)

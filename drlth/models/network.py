@@ -27,6 +27,8 @@ class ActorCriticOutput:
 
     :ivar mean: [B, 2] action means (v [m/s] in [0, v_max], w [rad/s] in [-w_max, w_max]).
     :ivar value: [B] state value.
+    :ivar log_std: [B, 2] state-dependent log-std of the policy (``state_std`` models), or
+        None: the model's ``log_std`` parameter [2] is the log-std then.
     :ivar extras: introspection: ``alphas`` [3] (GHAM fusion weights of LiDAR, Eq. 22-24),
         ``attention_fpv`` / ``attention_bev`` [B, H, T, T] (TG-GAT weights, Eq. 14; row i sums
         to 1), ``adjacency_fpv`` / ``adjacency_bev`` bool [B, T, T] (Eq. 11) and GHAM
@@ -37,6 +39,7 @@ class ActorCriticOutput:
     mean: torch.Tensor
     value: torch.Tensor
     extras: dict[str, torch.Tensor] = field(default_factory=dict)
+    log_std: torch.Tensor | None = None
 
 
 class DRLTH(nn.Module):
@@ -44,6 +47,8 @@ class DRLTH(nn.Module):
 
     Shapes: see :meth:`encode`, :meth:`forward_features`, :meth:`forward`, :meth:`step`.
     """
+
+    supports_state_std = True  #: ``ModelConfig.state_std`` is honoured
 
     def __init__(self, cfg: ModelConfig) -> None:
         super().__init__()
@@ -55,7 +60,12 @@ class DRLTH(nn.Module):
         self.temporal_bev = self.make_temporal(cfg)
         self.fusion = self.make_fusion(cfg)
         self.head = ActorCriticHead.from_config(cfg, context_dim=3 * f)
-        self.log_std = nn.Parameter(torch.full((2,), cfg.log_std_init))
+        self.log_std = nn.Parameter(log_std_tensor(cfg.log_std_init))
+        self.log_std_state: nn.Linear | None = None
+        if cfg.state_std:  # log_std(s) = log_std + FC(F_z), FC zero so it starts state-free
+            self.log_std_state = nn.Linear(cfg.latent_dim, 2)
+            nn.init.zeros_(self.log_std_state.weight)
+            nn.init.zeros_(self.log_std_state.bias)
 
     # -- factory hooks (the ablations override these) ---------------------------------------
     def make_temporal(self, cfg: ModelConfig) -> nn.Module:
@@ -134,11 +144,16 @@ class DRLTH(nn.Module):
         h_l, adj_l, att_l = temporal_l
         f_rl, extras = self.fusion(h_r, h_l, adj_r, adj_l)  # [B, F]
         context = torch.cat([f_rl, fr_now, fl_now], dim=-1)  # [B, 3F]
-        mean, value = self.head(context, velocity, goal)
+        log_std = None
+        if self.log_std_state is None:
+            mean, value = self.head(context, velocity, goal)
+        else:
+            mean, value, f_z = self.head(context, velocity, goal, return_latent=True)
+            log_std = (self.log_std + self.log_std_state(f_z)).clamp(-6.0, 1.0)  # [B, 2]
         extras["adjacency_fpv"], extras["adjacency_bev"] = adj_r, adj_l
         if att_r is not None:
             extras["attention_fpv"], extras["attention_bev"] = att_r, att_l
-        return ActorCriticOutput(mean, value, extras)
+        return ActorCriticOutput(mean, value, extras, log_std)
 
     def forward(self, obs: dict[str, torch.Tensor]) -> ActorCriticOutput:
         """Full recomputation on observation stacks.
@@ -180,8 +195,16 @@ class DRLTH(nn.Module):
         return self.forward_features(fr_seq, fl_seq, velocity, goal)
 
     def distribution(self, out: ActorCriticOutput) -> torch.distributions.Normal:
-        """Diagonal Gaussian policy around ``out.mean`` with std exp(log_std) [2]."""
-        return torch.distributions.Normal(out.mean, self.log_std.exp().expand_as(out.mean))
+        """Diagonal Gaussian policy around ``out.mean`` with std exp(log_std) [2] or [B, 2]."""
+        log_std = self.log_std if out.log_std is None else out.log_std
+        return torch.distributions.Normal(out.mean, log_std.exp().expand_as(out.mean))
+
+
+def log_std_tensor(value: float | tuple[float, float]) -> torch.Tensor:
+    """The [2] log-std tensor of a scalar (both actions) or a (v, w) pair."""
+    if isinstance(value, (tuple, list)):
+        return torch.tensor([float(value[0]), float(value[1])])
+    return torch.full((2,), float(value))
 
 
 class DRLT(DRLTH):

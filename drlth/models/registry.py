@@ -39,4 +39,7 @@ def build_model(cfg: ModelConfig | Mapping[str, Any] | str) -> nn.Module:
         cfg = load_dataclass(ModelConfig, dict(cfg), "model")
     if cfg.name not in MODELS:
         raise ConfigError(f"unknown model {cfg.name!r}; registered: {', '.join(sorted(MODELS))}")
-    return MODELS[cfg.name](cfg)
+    cls = MODELS[cfg.name]
+    if cfg.state_std and not getattr(cls, "supports_state_std", False):
+        raise ConfigError(f"model.state_std: {cfg.name} has a state-independent log-std only")
+    return cls(cfg)

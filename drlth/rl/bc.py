@@ -34,7 +34,7 @@ import numpy as np
 import torch
 
 from drlth.rl.alloc import keep_freed_memory
-from drlth.rl.ppo import ACTION_HIGH, ACTION_LOW, evaluate_batch
+from drlth.rl.ppo import action_bounds, evaluate_batch
 from drlth.rl.storage import FrameRolloutStorage, compute_gae
 from drlth.rl.vecinfo import final_info_value
 
@@ -70,6 +70,7 @@ def collect_demos(
     students = [student_factory() for _ in range(E)] if student_factory is not None else []
     st = FrameRolloutStorage(E, n_steps, 6, obs["fpv"].shape[2:], obs["bev"].shape[2:])
     age = np.zeros(E, np.int64)
+    low, high = action_bounds(env)
     succ, n_ep = 0, 0
     t0 = time.perf_counter()
     for t in range(n_steps):
@@ -88,7 +89,7 @@ def collect_demos(
             base = np.stack(
                 [students[e].act({k: obs[k][e] for k in students[e].obs_keys}) for e in range(E)]
             ).astype(np.float32)
-        act = np.clip(base + rng.normal(0.0, noise_std, (E, 2)), ACTION_LOW, ACTION_HIGH)
+        act = np.clip(base + rng.normal(0.0, noise_std, (E, 2)), low, high)
         obs, rew, term, trunc, info = env.step(act.astype(np.float32))
         done = np.asarray(term, bool) | np.asarray(trunc, bool)
         st.put_step(t, label, np.zeros(E), np.zeros(E), np.asarray(rew, np.float32), done)

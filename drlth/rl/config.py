@@ -137,9 +137,11 @@ class TrainConfig:
     :mod:`drlth.rl.bc` (*decision*; null: random init). Its architecture must equal
     ``model``'s; ``log_std`` is taken from it too unless ``init_log_std`` is set. Ignored on
     resume."""
-    init_log_std: float | None = None
-    """Overrides the ``log_std`` of ``init_weights`` (both action dimensions), e.g. a narrow
-    exploration noise around a cloned policy (*decision*). Ignored without ``init_weights``."""
+    init_log_std: float | tuple[float, float] | None = None
+    """The policy's log-std at the start of a new run, one number for both actions or per
+    action ``[v, w]``, e.g. ``[-1.0, -1.5]``; it replaces the log-std of ``init_weights``
+    or of the random init (*decision*: a narrow noise around a cloned policy, docs/TRAINING.md;
+    null: keep it). Ignored on resume."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO hyperparameters."""
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
@@ -178,8 +180,12 @@ class TrainConfig:
             raise ConfigError(f"precision must be 'fp32' or 'bf16', got {self.precision!r}")
         if self.sim_threads < 0:
             raise ConfigError(f"sim_threads must be >= 0, got {self.sim_threads}")
-        if self.init_log_std is not None and not -6.0 <= self.init_log_std <= 1.0:
-            raise ConfigError(f"init_log_std must be in [-6, 1], got {self.init_log_std}")
+        if self.init_log_std is not None:
+            stds = (
+                self.init_log_std if isinstance(self.init_log_std, tuple) else (self.init_log_std,)
+            )
+            if not all(-6.0 <= x <= 1.0 for x in stds):
+                raise ConfigError(f"init_log_std must be in [-6, 1], got {self.init_log_std}")
         batch = self.num_envs * self.ppo.n_steps
         if batch % self.ppo.minibatch_size:
             raise ConfigError(

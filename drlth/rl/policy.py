@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from drlth.history import FrameHistory
-from drlth.rl.ppo import ACTION_HIGH, ACTION_LOW, torch_threads
+from drlth.rl.ppo import ACTION_HIGH, torch_threads
 
 __all__ = ["TrainedPolicy", "export_policy", "load_policy"]
 
@@ -48,7 +48,13 @@ class TrainedPolicy:
         self.model = model.eval()
         self.name = name
         self.threads = threads
-        self.history = int(getattr(getattr(model, "cfg", None), "history", 6))
+        cfg = getattr(model, "cfg", None)
+        self.history = int(getattr(cfg, "history", 6))
+        # the model's own bounds (its mean is inside them already); the paper's otherwise
+        v_max = float(getattr(cfg, "v_max", ACTION_HIGH[0]))
+        w_max = float(getattr(cfg, "w_max", ACTION_HIGH[1]))
+        self.low = np.array([0.0, -w_max], np.float32)
+        self.high = np.array([v_max, w_max], np.float32)
         self.last_alphas: np.ndarray | None = None
         self.reset()
 
@@ -85,7 +91,7 @@ class TrainedPolicy:
         self.last_alphas = (
             np.full(3, np.nan) if alphas is None else alphas.numpy().astype(np.float64).reshape(3)
         )
-        return np.clip(mean, ACTION_LOW, ACTION_HIGH)
+        return np.clip(mean, self.low, self.high)
 
 
 def load_policy(path: str | Path, threads: int = 1) -> TrainedPolicy:

@@ -12,11 +12,13 @@ with :math:`\\epsilon = 0.1`; the loss minimised is
 Stable-Baselines3 writes it (tests/rl/test_vs_sb3.py checks both agree).
 
 The policy is a diagonal Gaussian around the model's bounded mean
-(``out.mean`` [B, 2]) with state-independent ``model.log_std`` [2]; sampled
-actions are stored unclipped and clipped to the action bounds before the env
-step. The model follows the ``drlth.models`` contract: ``encode(fpv, bev)``
--> (fr, fl) [N, F] and ``forward_features(fr_seq, fl_seq, velocity, goal)``
-with sequences [B, T, F].
+(``out.mean`` [B, 2]) with log-std ``out.log_std`` [B, 2] when the model gives one
+(``ModelConfig.state_std``), else the state-independent ``model.log_std`` [2]
+(:func:`policy_log_std`); sampled actions are stored unclipped and clipped to the
+env's action bounds (``env.single_action_space``; :data:`ACTION_LOW` /
+:data:`ACTION_HIGH` for an env without one) before the env step. The model follows
+the ``drlth.models`` contract: ``encode(fpv, bev)`` -> (fr, fl) [N, F] and
+``forward_features(fr_seq, fl_seq, velocity, goal)`` with sequences [B, T, F].
 """
 
 from __future__ import annotations
@@ -44,15 +46,32 @@ __all__ = [
     "compute_gae",
     "evaluate_batch",
     "explained_variance",
+    "action_bounds",
     "gaussian_logp_entropy",
+    "policy_log_std",
     "ppo_loss",
     "update",
 ]
 
-#: Action bounds (v [m/s], w [rad/s]).
+#: Action bounds (v [m/s], w [rad/s]) of the paper, for envs without an action space.
 ACTION_LOW = np.array([0.0, -1.0], np.float32)
 ACTION_HIGH = np.array([2.0, 1.0], np.float32)
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+def action_bounds(env) -> tuple[np.ndarray, np.ndarray]:
+    """(low [2], high [2]) float32 of ``env.single_action_space``, or the paper's bounds."""
+    space = getattr(env, "single_action_space", None)
+    if space is None or not hasattr(space, "low"):
+        return ACTION_LOW, ACTION_HIGH
+    return np.asarray(space.low, np.float32), np.asarray(space.high, np.float32)
+
+
+def policy_log_std(model: torch.nn.Module, out) -> torch.Tensor:
+    """The policy's log-std: ``out.log_std`` [B, 2] when the model gives one, else
+    ``model.log_std`` [2]."""
+    log_std = getattr(out, "log_std", None)
+    return model.log_std if log_std is None else log_std
 
 
 def gaussian_logp_entropy(
@@ -105,7 +124,7 @@ def ppo_loss(
 ) -> tuple[torch.Tensor, LossStats]:
     """The PPO loss of one minibatch (Eq. 1 + value and entropy terms).
 
-    :param mean: [B, 2] policy mean; ``value`` [B]; ``log_std`` [2];
+    :param mean: [B, 2] policy mean; ``value`` [B]; ``log_std`` [2] or [B, 2];
         ``actions`` [B, 2]; ``old_logp``, ``advantages``, ``returns`` [B].
     :returns: (scalar loss to minimise, :class:`LossStats`).
     """
@@ -163,7 +182,7 @@ def minibatch_loss(
     return ppo_loss(
         out.mean,
         out.value,
-        model.log_std,
+        policy_log_std(model, out),
         torch.from_numpy(batch["actions"]),
         torch.from_numpy(batch["logp"]),
         torch.from_numpy(batch["advantages"]),
@@ -333,7 +352,7 @@ def _collect(env, model, storage, state, gamma, generator, normalizer):
     model.eval()
     E = storage.num_envs
     episodes: list[Episode] = []
-    std = torch.exp(model.log_std)
+    low, high = action_bounds(env)
     raw = np.zeros((storage.n_steps, E))  # the env's rewards
     bootstrap = np.zeros((storage.n_steps, E))  # gamma V(final obs) on truncation
     for t in range(storage.n_steps):
@@ -346,13 +365,12 @@ def _collect(env, model, storage, state, gamma, generator, normalizer):
         out = model.forward_features(
             fr_seq, fl_seq, torch.from_numpy(obs["velocity"]), torch.from_numpy(obs["goal"])
         )
+        log_std = policy_log_std(model, out)
         noise = torch.randn(out.mean.shape, generator=generator, dtype=out.mean.dtype)
-        action = out.mean + std * noise
-        logp, _ = gaussian_logp_entropy(out.mean, model.log_std, action)
+        action = out.mean + torch.exp(log_std) * noise
+        logp, _ = gaussian_logp_entropy(out.mean, log_std, action)
         action_np = action.numpy().astype(np.float32)
-        next_obs, reward, terminated, truncated, info = env.step(
-            np.clip(action_np, ACTION_LOW, ACTION_HIGH)
-        )
+        next_obs, reward, terminated, truncated, info = env.step(np.clip(action_np, low, high))
         check_finite_obs(next_obs)
         terminated = np.asarray(terminated, bool)
         truncated = np.asarray(truncated, bool)

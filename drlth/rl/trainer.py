@@ -140,6 +140,8 @@ class Trainer:
         tr = cls(cfg, run_dir, **factories)
         if cfg.init_weights:
             tr._load_init_weights(cfg.init_weights)
+        if cfg.init_log_std is not None:
+            tr._set_log_std(cfg.init_log_std)
         tr._open_stage(reset_seed=_stage_seed(cfg.seed, 0))
         tr.logger = RunLogger(run_dir, cfg.log.csv, cfg.log.tensorboard)
         return tr
@@ -180,12 +182,15 @@ class Trainer:
             raise ConfigError(
                 f"init_weights {path} does not fit the run's model {dict(self.cfg.model)}: {exc}"
             ) from None
-        if self.cfg.init_log_std is not None:
-            log_std = getattr(self.model, "log_std", None)
-            if not isinstance(log_std, torch.nn.Parameter):
-                raise ConfigError("init_log_std needs a model with a log_std parameter")
-            with torch.no_grad():
-                log_std.fill_(float(self.cfg.init_log_std))
+
+    def _set_log_std(self, value: float | tuple[float, float]) -> None:
+        log_std = getattr(self.model, "log_std", None)
+        if not isinstance(log_std, torch.nn.Parameter) or log_std.shape != (2,):
+            raise ConfigError("init_log_std needs a model with a log_std parameter of shape [2]")
+        from drlth.models.network import log_std_tensor
+
+        with torch.no_grad():
+            log_std.copy_(log_std_tensor(value).to(log_std))
 
     def close(self) -> None:
         """Close the env and the logs."""

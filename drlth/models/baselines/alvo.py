@@ -22,7 +22,7 @@ from torch import nn
 from drlth.models.config import ModelConfig
 from drlth.models.encoders import BEVEncoder
 from drlth.models.heads import ActorCriticHead
-from drlth.models.network import ActorCriticOutput
+from drlth.models.network import ActorCriticOutput, log_std_tensor
 from drlth.models.registry import register_model
 from drlth.models.tggat import TGGAT
 
@@ -53,7 +53,7 @@ class ALVO(nn.Module):
             num_nodes=cfg.history,
         )
         self.head = ActorCriticHead.from_config(cfg, context_dim=2 * f)
-        self.log_std = nn.Parameter(torch.full((2,), cfg.log_std_init))
+        self.log_std = nn.Parameter(log_std_tensor(cfg.log_std_init))
 
     def encode(self, fpv: torch.Tensor, bev: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """:param fpv: [N, 84, 84] (ignored); :param bev: [N, 64, 64].

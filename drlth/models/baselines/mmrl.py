@@ -26,7 +26,7 @@ from drlth.errors import ConfigError
 from drlth.models.config import ModelConfig
 from drlth.models.encoders import BEVEncoder, FPVEncoder
 from drlth.models.heads import ActorCriticHead
-from drlth.models.network import ActorCriticOutput
+from drlth.models.network import ActorCriticOutput, log_std_tensor
 from drlth.models.registry import register_model
 
 
@@ -54,7 +54,7 @@ class MMRL(nn.Module):
         self.fpv_encoder = FPVEncoder(f)
         self.bev_encoder = BEVEncoder(f)
         self.head = ActorCriticHead.from_config(cfg, context_dim=2 * f)
-        self.log_std = nn.Parameter(torch.full((2,), cfg.log_std_init))
+        self.log_std = nn.Parameter(log_std_tensor(cfg.log_std_init))
 
     def encode(self, fpv: torch.Tensor, bev: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """:param fpv: [N, 84, 84]; :param bev: [N, 64, 64]. :returns: (F_r, F_l) [N, F] each."""
