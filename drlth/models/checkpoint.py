@@ -9,6 +9,10 @@ Two layouts are understood (DESIGN.md section 6):
 - a network-only one written by :func:`save_model`: ``DIR/config.json`` holding the model
   config under ``"model"`` (or as the whole file) and ``DIR/model.safetensors`` (or the only
   ``*.safetensors`` file), keys optionally prefixed ``"model."``.
+
+Configs written before a field existed lack it; :func:`legacy_model_mapping` fills such
+fields with the value the old code had, told by the weights (``alpha_mode: scalar`` for a
+GHAM with the global ``alpha_logit``, e.g. ``checkpoints/drlth-town02``).
 """
 
 from __future__ import annotations
@@ -35,6 +39,17 @@ def save_model(model: nn.Module, directory: str | Path) -> Path:
     state = {k: v.detach().contiguous().cpu() for k, v in model.state_dict().items()}
     save_file(state, str(d / "model.safetensors"))
     return d
+
+
+def legacy_model_mapping(mapping: dict, state_keys) -> dict:
+    """``mapping`` with the fields an old checkpoint's config lacks, inferred from its weights.
+
+    :param state_keys: the checkpoint's weight names.
+    """
+    out = dict(mapping)
+    if "alpha_mode" not in out and any(str(k).endswith("fusion.alpha_logit") for k in state_keys):
+        out["alpha_mode"] = "scalar"  # written before input-conditioned alphas existed
+    return out
 
 
 def _weights_file(d: Path) -> Path:
@@ -74,14 +89,14 @@ def load_model(directory: str | Path, map_location: str = "cpu") -> nn.Module:
     if not isinstance(mapping, dict):
         raise CheckpointError(f"checkpoint {cfg_path}: no model config mapping")
     try:
-        cfg = load_dataclass(ModelConfig, mapping, "model")
-        model = build_model(cfg)
-    except ConfigError as exc:
-        raise CheckpointError(f"checkpoint {cfg_path}: {exc}") from None
-    try:
         state = load_file(str(_weights_file(d)), device=map_location)
     except (SafetensorError, OSError) as exc:
         raise CheckpointError(f"checkpoint {d}: cannot read weights ({exc})") from None
+    try:
+        cfg = load_dataclass(ModelConfig, legacy_model_mapping(mapping, state), "model")
+        model = build_model(cfg)
+    except ConfigError as exc:
+        raise CheckpointError(f"checkpoint {cfg_path}: {exc}") from None
     return _finish(model, cfg, state, d)
 
 
@@ -96,7 +111,7 @@ def _load_trainer_checkpoint(d: Path) -> nn.Module:
     if not isinstance(mapping, dict):
         raise CheckpointError(f"checkpoint {d}: state.json has no config.model mapping")
     try:
-        cfg = load_dataclass(ModelConfig, mapping, "model")
+        cfg = load_dataclass(ModelConfig, legacy_model_mapping(mapping, ckpt.model), "model")
         model = build_model(cfg)
     except ConfigError as exc:
         raise CheckpointError(f"checkpoint {d}: {exc}") from None

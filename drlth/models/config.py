@@ -38,6 +38,11 @@ class ModelConfig:
     (a learned weighted average); ``clusters`` is the literal row-wise softmax, identically 1."""
     alpha_init: float = 0.5
     """Initial value of the fusion weights alpha_1..3 (Eq. 22-24), through a sigmoid."""
+    alpha_mode: Literal["conditioned", "scalar"] = "conditioned"
+    """*Decision* (DESIGN.md section 8): ``conditioned`` alphas are a sigmoid of a linear map
+    of the pooled modality features (zero weights at init: alpha = alpha_init for every
+    input), as the paper's Fig. 8 shows them varying; ``scalar`` is the text's three global
+    weights. A checkpoint config without this key is an old one and loads as ``scalar``."""
     fusion_hidden: int = 256
     """Width of the MLP [F_rl, F_r^t, F_l^t] -> F'_rl (*decision*)."""
     goal_embed: int = 32
@@ -82,6 +87,8 @@ class ModelConfig:
         stds = self.log_std_init if isinstance(self.log_std_init, tuple) else (self.log_std_init,)
         if not all(-6.0 <= float(x) <= 1.0 for x in stds):
             bad("log_std_init", "each log-std must lie in [-6, 1]")
+        if self.alpha_mode not in ("conditioned", "scalar"):
+            bad("alpha_mode", "must be 'conditioned' or 'scalar'")
         if self.single_cluster_softmax not in ("nodes", "clusters"):
             bad("single_cluster_softmax", "must be 'nodes' or 'clusters'")
 

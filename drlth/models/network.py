@@ -29,7 +29,8 @@ class ActorCriticOutput:
     :ivar value: [B] state value.
     :ivar log_std: [B, 2] state-dependent log-std of the policy (``state_std`` models), or
         None: the model's ``log_std`` parameter [2] is the log-std then.
-    :ivar extras: introspection: ``alphas`` [3] (GHAM fusion weights of LiDAR, Eq. 22-24),
+    :ivar extras: introspection: ``alphas`` [B, 3] (GHAM fusion weights of LiDAR, Eq. 22-24;
+        [3] with ``alpha_mode: scalar``),
         ``attention_fpv`` / ``attention_bev`` [B, H, T, T] (TG-GAT weights, Eq. 14; row i sums
         to 1), ``adjacency_fpv`` / ``adjacency_bev`` bool [B, T, T] (Eq. 11) and GHAM
         intermediates (``s1_fpv`` [B, T, 2], ``s2_fpv`` [B, 2, 1], ...). Keys present depend
@@ -83,7 +84,13 @@ class DRLTH(nn.Module):
 
     def make_fusion(self, cfg: ModelConfig) -> nn.Module:
         """The multi-modal fusion stage: GHAM."""
-        return GHAM(cfg.feature_dim, cfg.clusters, cfg.alpha_init, cfg.single_cluster_softmax)
+        return GHAM(
+            cfg.feature_dim,
+            cfg.clusters,
+            cfg.alpha_init,
+            cfg.single_cluster_softmax,
+            cfg.alpha_mode,
+        )
 
     # -- the two training paths ---------------------------------------------------------------
     def encode(self, fpv: torch.Tensor, bev: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

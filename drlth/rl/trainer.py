@@ -156,7 +156,12 @@ class Trainer:
         """
         run_dir = Path(run_dir)
         ckpt = load_checkpoint(find_latest(run_dir / "checkpoints"))
-        saved = load_dataclass(TrainConfig, ckpt.state["config"], "checkpoint config")
+        from drlth.models.checkpoint import legacy_model_mapping
+
+        raw = dict(ckpt.state["config"])
+        if isinstance(raw.get("model"), dict):  # a run from before a model field existed
+            raw["model"] = legacy_model_mapping(raw["model"], ckpt.model)
+        saved = load_dataclass(TrainConfig, raw, "checkpoint config")
         if cfg is not None:
             a, b = to_dict(saved), to_dict(cfg)
             diff = sorted(k for k in a if a[k] != b[k] and k != "total_timesteps")

@@ -22,9 +22,40 @@ def inputs(gen: torch.Generator, b: int = 3):
     return h_r, h_l, cosine_adjacency(h_r), cosine_adjacency(h_l)
 
 
-def test_alpha_is_one_half_at_init_and_config_sets_it():
-    assert torch.equal(seeded_gham(0).alphas, torch.full((3,), 0.5))
-    torch.testing.assert_close(seeded_gham(0, alpha_init=0.2).alphas, torch.full((3,), 0.2))
+@pytest.mark.parametrize("mode", ["conditioned", "scalar"])
+def test_alpha_is_one_half_at_init_and_config_sets_it(mode):
+    assert torch.equal(seeded_gham(0, alpha_mode=mode).alphas, torch.full((3,), 0.5))
+    torch.testing.assert_close(
+        seeded_gham(0, alpha_init=0.2, alpha_mode=mode).alphas, torch.full((3,), 0.2)
+    )
+
+
+def test_conditioned_alphas_start_at_one_half_for_every_input_then_vary(gen):
+    gham = seeded_gham(0)
+    a = gham(*inputs(gen))[1]["alphas"]
+    b = gham(*inputs(gen))[1]["alphas"]
+    assert a.shape == (3, 3)
+    assert torch.equal(a, torch.full((3, 3), 0.5)) and torch.equal(b, a)
+    with torch.no_grad():
+        gham.alpha_net.weight.normal_(0.0, 0.05, generator=gen)
+    a = gham(*inputs(gen))[1]["alphas"]
+    b = gham(*inputs(gen))[1]["alphas"]
+    assert not torch.allclose(a, b, atol=1e-3)  # different inputs, different alphas
+    assert not torch.allclose(a[0], a[1], atol=1e-3)  # per sample, not one global value
+    assert ((a > 0) & (a < 1)).all()
+
+
+def test_scalar_weights_load_into_a_conditioned_gham_with_the_same_output(gen):
+    old = seeded_gham(5, alpha_mode="scalar")
+    with torch.no_grad():
+        old.alpha_logit.copy_(torch.tensor([0.4, -1.0, 2.0]))
+    new = seeded_gham(9)
+    new.load_state_dict(old.state_dict(), strict=True)
+    assert new.alpha_net.weight.abs().sum() == 0
+    data = inputs(gen)
+    torch.testing.assert_close(new(*data)[0], old(*data)[0])
+    with pytest.raises(RuntimeError):  # a conditioned GHAM does not squeeze into scalars
+        seeded_gham(1, alpha_mode="scalar").load_state_dict(new.state_dict())
 
 
 def test_pooled_shapes_and_assignment_rows(gen):
@@ -39,7 +70,8 @@ def test_pooled_shapes_and_assignment_rows(gen):
         assert ex[f"a1_{m}"].shape == (3, 1, 1)
         torch.testing.assert_close(ex[f"s1_{m}"].sum(-1), torch.ones(3, 6))  # row softmax
         torch.testing.assert_close(ex[f"s2_{m}"].sum(1), torch.ones(3, 1))  # over the 2 nodes
-    assert ex["alphas"].shape == (3,)
+    assert ex["alphas"].shape == (3, 3)  # [B, 3]: conditioned by default
+    assert seeded_gham(0, alpha_mode="scalar")(*inputs(gen))[1]["alphas"].shape == (3,)
 
 
 @pytest.mark.parametrize("k", [2, 1])
@@ -55,9 +87,13 @@ def test_diff_pool_equals_pyg_dense_diff_pool(gen, k):
     torch.testing.assert_close(a2, adj_ref)
 
 
-def test_forward_matches_a_hand_written_composition(gen):
+@pytest.mark.parametrize("mode", ["scalar", "conditioned"])
+def test_forward_matches_a_hand_written_composition(gen, mode):
     """Eq. 16-25 written out again with plain tensor algebra from the layer's weights."""
-    gham = seeded_gham(1, alpha_init=0.3)
+    gham = seeded_gham(1, alpha_init=0.3, alpha_mode=mode)
+    if mode == "conditioned":
+        with torch.no_grad():
+            gham.alpha_net.weight.normal_(0.0, 0.05, generator=gen)
     h_r, h_l, adj_r, adj_l = inputs(gen)
     f_rl, _ = gham(h_r, h_l, adj_r, adj_l)
 
@@ -71,10 +107,17 @@ def test_forward_matches_a_hand_written_composition(gen):
 
     xr2, xr1 = pool(h_r, adj_r, gham.pool1_r, gham.pool2_r)
     xl2, xl1 = pool(h_l, adj_l, gham.pool1_l, gham.pool2_l)
-    a = 0.3
+    if mode == "scalar":
+        a = 0.3
+        a1 = a2 = a3 = torch.tensor(a)
+    else:  # alpha_k = sigmoid(w_k . [X_l1, X_r1] + b_k), per sample
+        w, bias = gham.alpha_net.weight, gham.alpha_net.bias
+        theta = torch.cat([xl1, xr1], -1) @ w.T + bias  # [B, 3]
+        a1, a2, a3 = (torch.sigmoid(theta[:, k]).view(-1, 1, 1) for k in range(3))
+        a = a3[:, 0]
     expect = (
-        (a * h_l + (1 - a) * h_r).max(1).values
-        + (a * xl2 + (1 - a) * xr2).max(1).values
+        (a1 * h_l + (1 - a1) * h_r).max(1).values
+        + (a2 * xl2 + (1 - a2) * xr2).max(1).values
         + (a * xl1 + (1 - a) * xr1)
     )
     torch.testing.assert_close(f_rl, expect, atol=1e-5, rtol=1e-5)
@@ -108,3 +151,20 @@ def test_alpha_weights_lidar(gen):
     f1, _ = gham(h_r, h_l, adj_r, adj_l)
     f2, _ = gham(h_r * 3.0 + 1.0, h_l, adj_r, adj_l)
     torch.testing.assert_close(f1, f2, atol=1e-3, rtol=1e-4)
+
+
+def test_the_shipped_checkpoint_loads_with_scalar_alphas_and_old_configs_too(tmp_path):
+    import json
+    from pathlib import Path
+
+    from drlth.models.checkpoint import load_model, save_model
+
+    shipped = Path(__file__).resolve().parents[2] / "checkpoints" / "drlth-town02"
+    raw = json.loads((shipped / "config.json").read_text())
+    assert "alpha_mode" not in raw["model"]  # written before the key existed
+    model = load_model(shipped)
+    assert model.cfg.alpha_mode == "scalar" and model.fusion.alphas.shape == (3,)
+    # a new save writes the key, and reloads as written
+    again = load_model(save_model(model, tmp_path / "m"))
+    assert again.cfg.alpha_mode == "scalar"
+    assert json.loads((tmp_path / "m" / "config.json").read_text())["model"]["alpha_mode"]

@@ -60,7 +60,7 @@ def test_shapes_and_extras(name):
     else:
         assert "attention_fpv" not in ex
     if name != "drl-t":
-        torch.testing.assert_close(ex["alphas"], torch.full((3,), 0.5))
+        torch.testing.assert_close(ex["alphas"], torch.full((3, 3), 0.5))  # [B, 3]
     else:
         assert "alphas" not in ex
 
