@@ -50,6 +50,7 @@ __all__ = [
     "gaussian_logp_entropy",
     "policy_log_std",
     "ppo_loss",
+    "refresh_history",
     "update",
 ]
 
@@ -441,6 +442,39 @@ def _collect(env, model, storage, state, gamma, generator, normalizer):
         fr_seq, fl_seq, torch.from_numpy(obs["velocity"]), torch.from_numpy(obs["goal"])
     ).value.numpy()
     return last_value, episodes
+
+
+def refresh_history(
+    model: torch.nn.Module,
+    storage: FrameRolloutStorage,
+    state: RolloutState,
+    threads: int = 0,
+) -> None:
+    """Re-encode the embedding windows that the next rollout starts from, after an update.
+
+    The windows in ``state.fr_hist`` / ``fl_hist`` were encoded while collecting, by the
+    encoder before the update; without this the first T - 1 steps of the next rollout would
+    act on (and store log-probs of) stale embeddings that the update then recomputes with
+    the new encoder. The window of the rollout's last step is re-encoded from the frames in
+    ``storage`` (call before :meth:`~FrameRolloutStorage.roll_prefix`).
+    """
+    E, S = storage.num_envs, storage.n_steps
+    env = np.arange(E)
+    idx = storage.window_index(env, np.full(E, S - 1))  # [E, T] frame positions
+    fpv = storage.fpv[env[:, None], idx].reshape(-1, *storage.fpv.shape[2:])  # [E T, Y, X]
+    bev = storage.bev[env[:, None], idx].reshape(-1, *storage.bev.shape[2:])
+    device = _model_device(model)
+    with torch_threads(threads), torch.inference_mode():
+        model.eval()
+        fr, fl = model.encode(torch.from_numpy(fpv).to(device), torch.from_numpy(bev).to(device))
+    T = storage.history
+    state.fr_hist.window = fr.reshape(E, T, -1)  # [E, T, F]
+    state.fl_hist.window = fl.reshape(E, T, -1)
+
+
+def _model_device(model: torch.nn.Module) -> torch.device:
+    p = next(model.parameters(), None)
+    return p.device if p is not None else torch.device("cpu")
 
 
 def advantages(storage: FrameRolloutStorage, last_value: np.ndarray, cfg: PPOConfig) -> None:

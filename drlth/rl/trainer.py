@@ -45,7 +45,7 @@ from drlth.rl.config import TrainConfig
 from drlth.rl.curriculum import Curriculum
 from drlth.rl.logger import RunLogger
 from drlth.rl.normalize import ReturnNormalizer
-from drlth.rl.ppo import Episode, RolloutState, advantages, collect, update
+from drlth.rl.ppo import Episode, RolloutState, advantages, collect, refresh_history, update
 from drlth.rl.storage import FrameRolloutStorage
 from drlth.rl.vecinfo import REWARD_TERMS
 from drlth.sim import set_numba_threads
@@ -245,6 +245,8 @@ class Trainer:
         )
         advantages(self.storage, last_value, c.ppo)
         stats = update(self.model, self.optimizer, self.storage, c.ppo, self.rng)
+        # the next rollout starts from windows of the updated encoder, not the stale ones
+        refresh_history(self.model, self.storage, self.state, threads=c.collect_threads)
         self.storage.roll_prefix()
         steps = c.num_envs * c.ppo.n_steps
         elapsed = time.perf_counter() - t0

@@ -61,7 +61,8 @@ def test_incremental_acting_equals_recomputing_each_stack(model):
             assert a6.dtype == np.float32 and a6.shape == (2,)
             np.testing.assert_allclose(a6, ref, atol=1e-5)
             np.testing.assert_allclose(a1, ref, atol=1e-5)
-            np.testing.assert_allclose(pol6.last_alphas, out.extras["alphas"].numpy(), atol=1e-6)
+            alphas = out.extras["alphas"].numpy().reshape(3)  # [1, 3]: conditioned on the input
+            np.testing.assert_allclose(pol6.last_alphas, alphas, atol=1e-6)
             assert pol6.last_alphas.shape == (3,)
 
 
