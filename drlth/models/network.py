@@ -201,6 +201,10 @@ class DRLTH(nn.Module):
         fr_seq, fl_seq = cache.push(fr, fl, reset)
         return self.forward_features(fr_seq, fl_seq, velocity, goal)
 
+    def value_parameters(self) -> list[nn.Parameter]:
+        """The parameters only the value depends on: the critic layer of the head."""
+        return list(self.head.critic.parameters())
+
     def distribution(self, out: ActorCriticOutput) -> torch.distributions.Normal:
         """Diagonal Gaussian policy around ``out.mean`` with std exp(log_std) [2] or [B, 2]."""
         log_std = self.log_std if out.log_std is None else out.log_std

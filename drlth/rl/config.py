@@ -9,7 +9,7 @@ coefficient 0.01, clip 0.1. Values the paper does not give are marked
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from drlth.errors import ConfigError
 
@@ -76,11 +76,13 @@ class PPOConfig:
 class CurriculumConfig:
     """The paper's two-stage curriculum: conventional scenarios, then crowded ones.
 
-    Promotion rule (*decision*): move from stage k to k+1 once at least
-    ``min_steps`` env steps were spent in stage k and the success rate over the
-    last ``window`` finished episodes of stage k is >= ``promote_sr``; or,
-    whatever the success rate, after ``max_steps`` env steps in stage k
-    (when set). The last stage runs until ``total_timesteps``.
+    Promotion rule (*decision*): move from stage k to k+1 once at least ``min_steps`` env
+    steps were spent in stage k and the success rate is >= ``promote_sr``: by default
+    (``promote_on: validation``) the deterministic policy's over ``validation_episodes``
+    episodes of the validation seeds (990,000-999,999), run every ``validation_every``
+    updates; with ``promote_on: rolling`` the stochastic training policy's over the last
+    ``window`` finished episodes of stage k. Whatever the success rate, a stage is left
+    after ``max_steps`` env steps (when set). The last stage runs until ``total_timesteps``.
     """
 
     stages: tuple[str, ...] = ("DRLTH/Town02-Stage1-v0", "DRLTH/Town02-Stage2-v0")
@@ -93,6 +95,22 @@ class CurriculumConfig:
     """Env steps to spend in a stage before promotion is considered."""
     max_steps: int | None = None
     """Env steps after which a stage is left whatever its success rate (null: never)."""
+    promote_on: Literal["validation", "rolling"] = "validation"
+    """Which success rate promotes (*decision*, issue 13): ``validation``, the deterministic
+    policy's on validation seeds (what evaluation measures; the stochastic policy's rolling
+    SR is lower by its noise and lags by ``window`` episodes); ``rolling``, the first
+    build's rule."""
+    validation_episodes: int = 20
+    """Deterministic episodes per validation (*decision*: 20, as a cell of Table II)."""
+    validation_every: int = 10
+    """Updates between validations once ``min_steps`` are spent in the stage (*decision*: a
+    validation of 20 Task 1 episodes costs about as many env steps as 10 updates of 8 x 128)."""
+    validation_seed_offset: int = 0
+    """First validation seed = 990,000 + this (``drlth eval --split tuning`` seeds)."""
+    stage2_task1_fraction: float = 0.25
+    """Share of the envs that keep running the first stage's scenario in later stages,
+    ``round(fraction * num_envs)`` of them (*decision*, issue 13: without it PPO unlearned
+    Task 1 in the crowded stage, docs/TRAINING.md). 0 turns it off."""
 
     def __post_init__(self) -> None:
         if not self.stages:
@@ -101,6 +119,17 @@ class CurriculumConfig:
             raise ConfigError(f"curriculum.promote_sr must be in [0, 1], got {self.promote_sr}")
         if self.window < 1:
             raise ConfigError("curriculum.window must be >= 1")
+        if self.promote_on not in ("validation", "rolling"):
+            raise ConfigError(
+                f"curriculum.promote_on must be 'validation' or 'rolling', got {self.promote_on!r}"
+            )
+        if self.validation_episodes < 1 or self.validation_every < 1:
+            raise ConfigError("curriculum.validation_episodes and validation_every must be >= 1")
+        if not 0.0 <= self.stage2_task1_fraction < 1.0:
+            raise ConfigError(
+                f"curriculum.stage2_task1_fraction must be in [0, 1), got "
+                f"{self.stage2_task1_fraction}"
+            )
 
 
 @dataclass(frozen=True)
@@ -170,6 +199,11 @@ class TrainConfig:
     bfloat16 is emulated."""
     log: LogConfig = field(default_factory=LogConfig)
     """Logging options."""
+    critic_warmup_updates: int = 5
+    """Updates that train the value head only (policy, log-std and shared layers frozen)
+    after a start from ``init_weights`` and after each curriculum promotion (*decision*,
+    issue 13: a cloned critic predicts unnormalised returns, and a new stage has new
+    returns, so the first policy updates would follow a wrong critic's advantages). 0: off."""
 
     def __post_init__(self) -> None:
         if self.num_envs < 1 or self.total_timesteps < 1 or self.history < 1:
@@ -178,6 +212,10 @@ class TrainConfig:
             raise ConfigError("checkpoint_every and keep_checkpoints must be >= 1")
         if self.precision not in ("fp32", "bf16"):
             raise ConfigError(f"precision must be 'fp32' or 'bf16', got {self.precision!r}")
+        if self.critic_warmup_updates < 0:
+            raise ConfigError(
+                f"critic_warmup_updates must be >= 0, got {self.critic_warmup_updates}"
+            )
         if self.sim_threads < 0:
             raise ConfigError(f"sim_threads must be >= 0, got {self.sim_threads}")
         if self.init_log_std is not None:

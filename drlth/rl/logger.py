@@ -20,6 +20,8 @@ COLUMNS = (
     "length_mean",
     "sr",
     "rolling_sr",
+    "val_sr",
+    "sr_task1",
     *(f"{k}_mean" for k in REWARD_TERMS),
     "policy_loss",
     "value_loss",
@@ -35,6 +37,7 @@ COLUMNS = (
     "kl_stopped",
     "steps_per_s",
     "return_scale",
+    "critic_warmup",
 )
 
 

@@ -122,11 +122,14 @@ def ppo_loss(
     advantages: torch.Tensor,
     returns: torch.Tensor,
     cfg: PPOConfig,
+    value_only: bool = False,
 ) -> tuple[torch.Tensor, LossStats]:
     """The PPO loss of one minibatch (Eq. 1 + value and entropy terms).
 
     :param mean: [B, 2] policy mean; ``value`` [B]; ``log_std`` [2] or [B, 2];
         ``actions`` [B, 2]; ``old_logp``, ``advantages``, ``returns`` [B].
+    :param value_only: the loss is ``vf_coef * value_loss`` alone (critic warm-up); the
+        stats still report every term.
     :returns: (scalar loss to minimise, :class:`LossStats`).
     """
     logp, entropy = gaussian_logp_entropy(mean, log_std, actions)
@@ -141,7 +144,10 @@ def ppo_loss(
     policy_loss = -surrogate.mean()
     value_loss = torch.mean((returns - value) ** 2)
     entropy_mean = entropy.mean()
-    loss = policy_loss - cfg.ent_coef * entropy_mean + cfg.vf_coef * value_loss
+    if value_only:
+        loss = cfg.vf_coef * value_loss
+    else:
+        loss = policy_loss - cfg.ent_coef * entropy_mean + cfg.vf_coef * value_loss
     with torch.no_grad():
         approx_kl = torch.mean((ratio - 1) - log_ratio).item()
         clip_fraction = torch.mean((torch.abs(ratio - 1) > cfg.clip_range).float()).item()
@@ -176,9 +182,12 @@ def evaluate_batch(model: torch.nn.Module, batch: dict[str, np.ndarray]):
 
 
 def minibatch_loss(
-    model: torch.nn.Module, batch: dict[str, np.ndarray], cfg: PPOConfig
+    model: torch.nn.Module,
+    batch: dict[str, np.ndarray],
+    cfg: PPOConfig,
+    value_only: bool = False,
 ) -> tuple[torch.Tensor, LossStats]:
-    """Loss of a frame-aware minibatch."""
+    """Loss of a frame-aware minibatch (``value_only``: see :func:`ppo_loss`)."""
     out = evaluate_batch(model, batch)
     return ppo_loss(
         out.mean,
@@ -189,7 +198,37 @@ def minibatch_loss(
         torch.from_numpy(batch["advantages"]),
         torch.from_numpy(batch["returns"]),
         cfg,
+        value_only=value_only,
     )
+
+
+def value_parameters(model: torch.nn.Module) -> list[torch.nn.Parameter]:
+    """The parameters only the value output depends on (the critic layer of the head).
+
+    ``model.value_parameters()`` when the model has it, else ``model.head.critic``'s.
+
+    :raises ValueError: for a model with neither.
+    """
+    if hasattr(model, "value_parameters"):
+        return list(model.value_parameters())
+    critic = getattr(getattr(model, "head", None), "critic", None)
+    if critic is None:
+        raise ValueError(f"{type(model).__name__} has no value_parameters() or head.critic")
+    return list(critic.parameters())
+
+
+@contextlib.contextmanager
+def only_trainable(params: list[torch.nn.Parameter], model: torch.nn.Module) -> Iterator[None]:
+    """Freeze every parameter of ``model`` but ``params`` inside the block (then restore)."""
+    keep = {id(p) for p in params}
+    frozen = [p for p in model.parameters() if p.requires_grad and id(p) not in keep]
+    for p in frozen:
+        p.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for p in frozen:
+            p.requires_grad_(True)
 
 
 def update(
@@ -198,11 +237,15 @@ def update(
     storage: FrameRolloutStorage,
     cfg: PPOConfig,
     rng: np.random.Generator,
+    value_only: bool = False,
 ) -> dict[str, float]:
     """The PPO update over one rollout: ``n_epochs`` passes of shuffled chunk minibatches.
 
     Minibatch order is drawn from ``rng``. An optional target-KL stop (SB3's
     rule: approx. KL > 1.5 * target_kl, checked before the step) ends the update.
+    With ``value_only`` (the critic warm-up) the loss is ``vf_coef * value_loss`` and only
+    :func:`value_parameters` are trained: the policy, its std and the shared layers stay
+    as they are.
 
     :raises TrainingError: on a non-finite loss or gradient (nothing is applied).
     :returns: means over the gradient steps of the losses, approx. KL, entropy, clip
@@ -210,9 +253,17 @@ def update(
         the rollout's values; the number of gradient steps.
     """
     model.train()
+    if value_only:
+        params = value_parameters(model)
+        with only_trainable(params, model):
+            return _update(model, optimizer, storage, cfg, rng, params, value_only)
+    params = [p for p in model.parameters() if p.requires_grad]
+    return _update(model, optimizer, storage, cfg, rng, params, value_only)
+
+
+def _update(model, optimizer, storage, cfg, rng, params, value_only):
     chunks = storage.chunks(cfg.chunk_len)
     per_mb = cfg.minibatch_size // cfg.chunk_len
-    params = [p for p in model.parameters() if p.requires_grad]
     hist: dict[str, list[float]] = {}
     stop = False
     steps = 0
@@ -220,7 +271,7 @@ def update(
         order = rng.permutation(len(chunks))
         for s in range(0, len(order), per_mb):
             batch = storage.chunk_batch(chunks[order[s : s + per_mb]], cfg.chunk_len)
-            loss, st = minibatch_loss(model, batch, cfg)
+            loss, st = minibatch_loss(model, batch, cfg, value_only=value_only)
             if not math.isfinite(st.loss):
                 raise TrainingError(
                     f"the PPO loss is not finite ({st.loss}; policy {st.policy_loss}, value "
@@ -293,6 +344,8 @@ class Episode:
     success: bool
     outcome: str
     terms: dict[str, float]
+    env: int = -1
+    """Index of the env (row of the VectorEnv) it ran in."""
 
 
 def _encode_newest(model, obs: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
@@ -416,6 +469,7 @@ def _collect(env, model, storage, state, gamma, generator, normalizer):
                         success=bool(succ[i]),
                         outcome=str(outcome[i]),
                         terms={k: float(v[r]) for k, v in state.ep_terms.items()},
+                        env=int(r),
                     )
                 )
             state.ep_return[rows] = 0.0

@@ -44,9 +44,11 @@ from drlth.rl.checkpoint import (
 from drlth.rl.config import TrainConfig
 from drlth.rl.curriculum import Curriculum
 from drlth.rl.logger import RunLogger
+from drlth.rl.mixed import MixedVecEnv
 from drlth.rl.normalize import ReturnNormalizer
 from drlth.rl.ppo import Episode, RolloutState, advantages, collect, refresh_history, update
 from drlth.rl.storage import FrameRolloutStorage
+from drlth.rl.validation import ValidationResult, validate
 from drlth.rl.vecinfo import REWARD_TERMS
 from drlth.sim import set_numba_threads
 
@@ -68,8 +70,17 @@ def default_model_factory(model_cfg: dict) -> torch.nn.Module:
     return build_model(load_dataclass(ModelConfig, model_cfg, "model"))
 
 
-def _stage_seed(seed: int, stage: int, restart: int = 0) -> int:
-    return int(seed + 1_000_003 * stage + 7919 * restart)
+#: Training reset seeds stay below the validation range (990,000-999,999; drlth.eval.runner).
+TRAIN_SEED_LIMIT = 990_000
+
+
+def _stage_seed(seed: int, stage: int, num_envs: int, restart: int = 0) -> int:
+    """Reset seed of a stage's envs (env e gets this + e), inside the training range.
+
+    (The first build used ``seed + 1_000_003 stage + 7919 restart``, which put stage 2's
+    first episodes on held-out evaluation seeds, 1,000,000 and up.)
+    """
+    return int((seed + 100_003 * stage + 7919 * restart) % (TRAIN_SEED_LIMIT - num_envs))
 
 
 class Trainer:
@@ -122,6 +133,7 @@ class Trainer:
         )
         self.global_step = 0
         self.updates = 0
+        self.warmup_left = 0  # critic warm-up updates still to run
         self.episodes = 0
         self.env = None
         self.state: RolloutState | None = None
@@ -140,9 +152,10 @@ class Trainer:
         tr = cls(cfg, run_dir, **factories)
         if cfg.init_weights:
             tr._load_init_weights(cfg.init_weights)
+            tr.warmup_left = cfg.critic_warmup_updates  # a cloned critic: fit it first
         if cfg.init_log_std is not None:
             tr._set_log_std(cfg.init_log_std)
-        tr._open_stage(reset_seed=_stage_seed(cfg.seed, 0))
+        tr._open_stage(reset_seed=_stage_seed(cfg.seed, 0, cfg.num_envs))
         tr.logger = RunLogger(run_dir, cfg.log.csv, cfg.log.tensorboard)
         return tr
 
@@ -205,11 +218,36 @@ class Trainer:
         if self.logger is not None:
             self.logger.close()
 
+    @property
+    def retained_envs(self) -> int:
+        """Envs (the first ones) running the first stage's scenario in a later stage."""
+        c = self.cfg
+        if self.curriculum.stage == 0:
+            return 0
+        return int(round(c.curriculum.stage2_task1_fraction * c.num_envs))
+
     def _make_env(self, seed: int):
         c = self.cfg
-        return self.env_factory(
-            self.curriculum.env_id, c.num_envs, seed, history=1, **dict(c.env_kwargs)
-        )
+        kw = dict(c.env_kwargs)
+        n1 = self.retained_envs
+        if n1 == 0:
+            return self.env_factory(self.curriculum.env_id, c.num_envs, seed, history=1, **kw)
+        first = self.env_factory(c.curriculum.stages[0], n1, seed, history=1, **kw)
+        rest = self.env_factory(self.curriculum.env_id, c.num_envs - n1, seed + n1, history=1, **kw)
+        return MixedVecEnv([first, rest])
+
+    def validate(self) -> ValidationResult:
+        """Deterministic episodes of the current stage on validation seeds (no training RNG)."""
+        from drlth.eval.runner import tuning_seeds
+
+        c, cur = self.cfg, self.curriculum.cfg
+        seeds = tuning_seeds(cur.validation_episodes, cur.validation_seed_offset)
+        env_id = self.curriculum.env_id
+
+        def make_env(n: int, seed: int):
+            return self.env_factory(env_id, n, seed, history=1, **dict(c.env_kwargs))
+
+        return validate(make_env, self.model, seeds, c.num_envs, c.history, c.collect_threads)
 
     def _open_stage(self, reset_seed: int) -> None:
         if self.env is not None:
@@ -244,7 +282,9 @@ class Trainer:
             normalizer=self.normalizer,
         )
         advantages(self.storage, last_value, c.ppo)
-        stats = update(self.model, self.optimizer, self.storage, c.ppo, self.rng)
+        warmup = self.warmup_left > 0  # critic warm-up: the value head alone
+        stats = update(self.model, self.optimizer, self.storage, c.ppo, self.rng, value_only=warmup)
+        self.warmup_left = max(0, self.warmup_left - 1)
         # the next rollout starts from windows of the updated encoder, not the stale ones
         refresh_history(self.model, self.storage, self.state, threads=c.collect_threads)
         self.storage.roll_prefix()
@@ -254,11 +294,24 @@ class Trainer:
         self.updates += 1
         self.episodes += len(episodes)
         stage, env_id = self.curriculum.stage, self.curriculum.env_id
-        self.curriculum.record([e.success for e in episodes], steps)
-        row = self._row(episodes, stats, steps / elapsed, stage, env_id)
+        n1 = self.retained_envs
+        own = [e for e in episodes if e.env >= n1]  # this stage's envs, not the retained ones
+        self.curriculum.record([e.success for e in own], steps)
+        val_sr = float("nan")
+        if self.curriculum.needs_validation():
+            val_sr = self.validate().success_rate
+            self.curriculum.record_validation(val_sr)
+        row = self._row(own, stats, steps / elapsed, stage, env_id)
+        retained = [e for e in episodes if e.env < n1]
+        row["sr_task1"] = (
+            float(np.mean([e.success for e in retained])) if retained else float("nan")
+        )
+        row["val_sr"] = val_sr
+        row["critic_warmup"] = float(warmup)
         if self.curriculum.should_promote():
             self.curriculum.promote()
-            self._open_stage(reset_seed=_stage_seed(c.seed, self.curriculum.stage))
+            self._open_stage(reset_seed=_stage_seed(c.seed, self.curriculum.stage, c.num_envs))
+            self.warmup_left = c.critic_warmup_updates
         if self.logger is not None:
             self.logger.log(row)
         return row
@@ -365,6 +418,7 @@ class Trainer:
             "numpy_rng": self.rng.bit_generator.state,
             "env_state": env_state,
             "return_norm": return_norm,
+            "warmup_left": self.warmup_left,
             "hist_dtype": str(st.fr_hist.window.dtype) if st.fr_hist.window is not None else None,
         }
         return save_checkpoint(
@@ -388,14 +442,15 @@ class Trainer:
             self.global_step = int(s["global_step"])
             self.updates = int(s["updates"])
             self.episodes = int(s["episodes"])
+            self.warmup_left = int(s.get("warmup_left", 0))
             if self.normalizer is not None and s.get("return_norm") is not None:
                 self.normalizer.load_state_dict(s["return_norm"], a["return_norm_ret"])
         except (KeyError, RuntimeError, ValueError, TypeError) as exc:
             raise CheckpointError(f"checkpoint {ckpt.path} does not fit this run: {exc}") from None
         stage = self.curriculum.stage
         if s.get("env_state") is not None:
-            self.env = self._make_env(_stage_seed(self.cfg.seed, stage))
-            self.env.reset(seed=_stage_seed(self.cfg.seed, stage))
+            self.env = self._make_env(_stage_seed(self.cfg.seed, stage, self.cfg.num_envs))
+            self.env.reset(seed=_stage_seed(self.cfg.seed, stage, self.cfg.num_envs))
             if not hasattr(self.env, "set_state"):
                 raise CheckpointError(
                     "the checkpoint holds an env state but the env cannot load it"
@@ -425,4 +480,8 @@ class Trainer:
                 "(the learner state is restored exactly)",
                 stacklevel=2,
             )
-            self._open_stage(reset_seed=_stage_seed(self.cfg.seed, stage, restart=self.updates))
+            self._open_stage(
+                reset_seed=_stage_seed(
+                    self.cfg.seed, stage, self.cfg.num_envs, restart=self.updates
+                )
+            )

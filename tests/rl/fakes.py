@@ -158,6 +158,10 @@ class TinyNet(nn.Module):
         self.v = nn.Linear(hidden, 1)
         self.log_std = nn.Parameter(torch.zeros(2))
 
+    def value_parameters(self):
+        """The critic layer's parameters."""
+        return list(self.v.parameters())
+
     def encode(self, fpv, bev):
         """fpv [N, 84, 84], bev [N, 64, 64] -> ([N, F], [N, F])."""
         dt = self.mu.weight.dtype
@@ -184,3 +188,25 @@ class TinyNet(nn.Module):
 def tiny_model_factory(model_cfg: dict):
     """Model factory for the Trainer."""
     return TinyNet(features=int(model_cfg.get("features", 16)))
+
+
+class GoalSeekerNet(TinyNet):
+    """TinyNet whose mean action is a fixed controller that drives to the goal (v, w from
+    the goal's distance and bearing): the deterministic policy succeeds, a noisy one rarely.
+
+    The learnable part only adds ``0 *`` its own mean, so updates keep the controller."""
+
+    def forward_features(self, fr_seq, fl_seq, velocity, goal):
+        """As TinyNet, with the controller's mean."""
+        out = super().forward_features(fr_seq, fl_seq, velocity, goal)
+        g = goal.to(out.mean.dtype)
+        bearing = torch.atan2(g[:, 2], g[:, 1])
+        v = torch.where(torch.abs(bearing) < 0.3, torch.clamp(g[:, 0], 0.2, 1.0), 0.0)
+        w = torch.clamp(2.0 * bearing, -1.0, 1.0)
+        out.mean = torch.stack([v, w], 1) + 0.0 * out.mean
+        return out
+
+
+def seeker_model_factory(model_cfg: dict):
+    """Model factory of :class:`GoalSeekerNet`."""
+    return GoalSeekerNet(features=int(model_cfg.get("features", 16)))

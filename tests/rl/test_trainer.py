@@ -117,7 +117,11 @@ def test_paper_config_files_load_strictly():
 
 
 def test_promotion_rule():
-    c = Curriculum(CurriculumConfig(promote_sr=0.75, window=4, min_steps=100, max_steps=1000))
+    c = Curriculum(
+        CurriculumConfig(
+            promote_sr=0.75, window=4, min_steps=100, max_steps=1000, promote_on="rolling"
+        )
+    )
     c.record([True, True, True, True], 50)
     assert not c.should_promote()  # too few steps
     c.record([False], 60)
