@@ -78,7 +78,7 @@ class _Encoder(nn.Module):
     def _features(self, mask: torch.Tensor) -> torch.Tensor:
         x = mask_to_input(mask).contiguous(memory_format=torch.channels_last)
         if self.precision == "bf16":
-            with torch.autocast("cpu", dtype=torch.bfloat16):
+            with torch.autocast(x.device.type, dtype=torch.bfloat16):
                 return self.fc(self.conv(x).flatten(1)).float()
         return self.fc(self.conv(x).flatten(1))  # flatten follows the logical NCHW order
 

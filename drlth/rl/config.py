@@ -199,6 +199,10 @@ class TrainConfig:
     bfloat16 is emulated."""
     log: LogConfig = field(default_factory=LogConfig)
     """Logging options."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where the network acts and learns: ``auto`` (CUDA when available, else the CPU),
+    ``cpu`` or ``cuda`` (an error without CUDA). The simulator, the rollout storage and the
+    action noise's generator stay on the CPU, so a seed gives the same actions on both."""
     critic_warmup_updates: int = 5
     """Updates that train the value head only (policy, log-std and shared layers frozen)
     after a start from ``init_weights`` and after each curriculum promotion (*decision*,
@@ -210,6 +214,8 @@ class TrainConfig:
             raise ConfigError("num_envs, total_timesteps and history must be >= 1")
         if self.checkpoint_every < 1 or self.keep_checkpoints < 1:
             raise ConfigError("checkpoint_every and keep_checkpoints must be >= 1")
+        if self.device not in ("auto", "cpu", "cuda"):
+            raise ConfigError(f"device must be 'auto', 'cpu' or 'cuda', got {self.device!r}")
         if self.precision not in ("fp32", "bf16"):
             raise ConfigError(f"precision must be 'fp32' or 'bf16', got {self.precision!r}")
         if self.critic_warmup_updates < 0:

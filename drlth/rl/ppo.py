@@ -173,9 +173,10 @@ def evaluate_batch(model: torch.nn.Module, batch: dict[str, np.ndarray]):
 
     :returns: the model output (``.mean`` [B, 2], ``.value`` [B]).
     """
-    fr, fl = model.encode(torch.from_numpy(batch["fpv"]), torch.from_numpy(batch["bev"]))
-    win = torch.from_numpy(batch["window"])  # [B, T]
-    velocity, goal = torch.from_numpy(batch["velocity"]), torch.from_numpy(batch["goal"])
+    dev = _model_device(model)
+    fr, fl = model.encode(_t(batch["fpv"], dev), _t(batch["bev"], dev))
+    win = _t(batch["window"], dev)  # [B, T]
+    velocity, goal = _t(batch["velocity"], dev), _t(batch["goal"], dev)
     if hasattr(model, "forward_indexed"):  # per-frame work once per distinct frame
         return model.forward_indexed(fr, fl, win, velocity, goal)
     return model.forward_features(fr[win], fl[win], velocity, goal)  # [B, T, F] windows
@@ -189,14 +190,15 @@ def minibatch_loss(
 ) -> tuple[torch.Tensor, LossStats]:
     """Loss of a frame-aware minibatch (``value_only``: see :func:`ppo_loss`)."""
     out = evaluate_batch(model, batch)
+    dev = out.mean.device
     return ppo_loss(
         out.mean,
         out.value,
         policy_log_std(model, out),
-        torch.from_numpy(batch["actions"]),
-        torch.from_numpy(batch["logp"]),
-        torch.from_numpy(batch["advantages"]),
-        torch.from_numpy(batch["returns"]),
+        _t(batch["actions"], dev),
+        _t(batch["logp"], dev),
+        _t(batch["advantages"], dev),
+        _t(batch["returns"], dev),
         cfg,
         value_only=value_only,
     )
@@ -348,11 +350,18 @@ class Episode:
     """Index of the env (row of the VectorEnv) it ran in."""
 
 
+def _t(x, device: torch.device) -> torch.Tensor:
+    """A numpy array as a tensor on ``device`` (shares memory on the CPU)."""
+    return torch.from_numpy(np.ascontiguousarray(x)).to(device)
+
+
+def _np(x: torch.Tensor) -> np.ndarray:
+    return x.detach().cpu().numpy()
+
+
 def _encode_newest(model, obs: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
-    return model.encode(
-        torch.from_numpy(np.ascontiguousarray(obs["fpv"][:, -1])),
-        torch.from_numpy(np.ascontiguousarray(obs["bev"][:, -1])),
-    )
+    dev = _model_device(model)
+    return model.encode(_t(obs["fpv"][:, -1], dev), _t(obs["bev"][:, -1], dev))
 
 
 @contextlib.contextmanager
@@ -404,6 +413,7 @@ def collect(
 
 def _collect(env, model, storage, state, gamma, generator, normalizer):
     model.eval()
+    dev = _model_device(model)
     E = storage.num_envs
     episodes: list[Episode] = []
     low, high = action_bounds(env)
@@ -416,14 +426,13 @@ def _collect(env, model, storage, state, gamma, generator, normalizer):
         new_ep = state.age == 0
         fr_seq = state.fr_hist.push(fr, new_ep)  # [E, T, F]
         fl_seq = state.fl_hist.push(fl, new_ep)
-        out = model.forward_features(
-            fr_seq, fl_seq, torch.from_numpy(obs["velocity"]), torch.from_numpy(obs["goal"])
-        )
+        out = model.forward_features(fr_seq, fl_seq, _t(obs["velocity"], dev), _t(obs["goal"], dev))
         log_std = policy_log_std(model, out)
+        # the noise is drawn on the CPU generator whatever the device (same actions on both)
         noise = torch.randn(out.mean.shape, generator=generator, dtype=out.mean.dtype)
-        action = out.mean + torch.exp(log_std) * noise
+        action = out.mean + torch.exp(log_std) * noise.to(dev)
         logp, _ = gaussian_logp_entropy(out.mean, log_std, action)
-        action_np = action.numpy().astype(np.float32)
+        action_np = _np(action).astype(np.float32)
         next_obs, reward, terminated, truncated, info = env.step(np.clip(action_np, low, high))
         check_finite_obs(next_obs)
         terminated = np.asarray(terminated, bool)
@@ -444,12 +453,12 @@ def _collect(env, model, storage, state, gamma, generator, normalizer):
             v_final = model.forward_features(
                 state.fr_hist.peek(ffr, trunc_rows),
                 state.fl_hist.peek(ffl, trunc_rows),
-                torch.from_numpy(np.asarray(fo["velocity"], np.float32)),
-                torch.from_numpy(np.asarray(fo["goal"], np.float32)),
+                _t(np.asarray(fo["velocity"], np.float32), dev),
+                _t(np.asarray(fo["goal"], np.float32), dev),
             ).value
-            boot[trunc_rows] = gamma * v_final.numpy()
+            boot[trunc_rows] = gamma * _np(v_final)
         bootstrap[t] = boot
-        storage.put_step(t, action_np, logp.numpy(), out.value.numpy(), reward + boot, done)
+        storage.put_step(t, action_np, _np(logp), _np(out.value), reward + boot, done)
 
         # episode bookkeeping (undiscounted return of the env's own reward)
         state.ep_return += reward
@@ -490,11 +499,12 @@ def _collect(env, model, storage, state, gamma, generator, normalizer):
     fr_seq = state.fr_hist.peek(fr, rows)
     fl_seq = state.fl_hist.peek(fl, rows)
     if new_ep.any():
-        fr_seq[new_ep] = fr[new_ep].unsqueeze(1).expand_as(fr_seq[new_ep])
-        fl_seq[new_ep] = fl[new_ep].unsqueeze(1).expand_as(fl_seq[new_ep])
-    last_value = model.forward_features(
-        fr_seq, fl_seq, torch.from_numpy(obs["velocity"]), torch.from_numpy(obs["goal"])
-    ).value.numpy()
+        idx = _t(np.flatnonzero(new_ep), dev)
+        fr_seq[idx] = fr[idx].unsqueeze(1).expand_as(fr_seq[idx])
+        fl_seq[idx] = fl[idx].unsqueeze(1).expand_as(fl_seq[idx])
+    last_value = _np(
+        model.forward_features(fr_seq, fl_seq, _t(obs["velocity"], dev), _t(obs["goal"], dev)).value
+    )
     return last_value, episodes
 
 
@@ -520,7 +530,7 @@ def refresh_history(
     device = _model_device(model)
     with torch_threads(threads), torch.inference_mode():
         model.eval()
-        fr, fl = model.encode(torch.from_numpy(fpv).to(device), torch.from_numpy(bev).to(device))
+        fr, fl = model.encode(_t(fpv, device), _t(bev, device))
     T = storage.history
     state.fr_hist.window = fr.reshape(E, T, -1)  # [E, T, F]
     state.fl_hist.window = fl.reshape(E, T, -1)

@@ -74,6 +74,23 @@ def default_model_factory(model_cfg: dict) -> torch.nn.Module:
 TRAIN_SEED_LIMIT = 990_000
 
 
+def resolve_device(name: str) -> torch.device:
+    """The torch device of ``TrainConfig.device`` (``auto``: CUDA when available).
+
+    :raises ConfigError: for ``cuda`` without a usable CUDA device.
+    """
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(
+            f"device: cuda was requested but CUDA is not available (torch {torch.__version__}, "
+            f"built with CUDA {torch.version.cuda}); use device: cpu or auto"
+        )
+    if name not in ("cpu", "cuda"):
+        raise ConfigError(f"device must be 'auto', 'cpu' or 'cuda', got {name!r}")
+    return torch.device(name)
+
+
 def _stage_seed(seed: int, stage: int, num_envs: int, restart: int = 0) -> int:
     """Reset seed of a stage's envs (env e gets this + e), inside the training range.
 
@@ -107,9 +124,11 @@ class Trainer:
         if cfg.sim_threads:
             set_numba_threads(cfg.sim_threads)
         keep_freed_memory()  # big activations reuse heap memory (no page faults per update)
+        self.device = resolve_device(cfg.device)
         with torch.random.fork_rng():
             torch.manual_seed(cfg.seed)
             self.model = (model_factory or default_model_factory)(dict(cfg.model))
+        self.model.to(self.device)
         if cfg.precision != "fp32":
             from drlth.models.encoders import bf16_native, set_encoder_precision
 
@@ -117,7 +136,7 @@ class Trainer:
                 raise ConfigError(
                     f"precision {cfg.precision!r} needs a model with drlth FPV/BEV encoders"
                 )
-            if not bf16_native():
+            if self.device.type == "cpu" and not bf16_native():
                 warnings.warn(
                     "this CPU has no native bfloat16: precision bf16 will be slow", stacklevel=2
                 )
@@ -464,7 +483,7 @@ class Trainer:
             st.ep_terms = {k[9:]: a[k].copy() for k in a if k.startswith("ep_terms/")}
             for name, h in (("fr_hist", st.fr_hist), ("fl_hist", st.fl_hist)):
                 if name in a:
-                    h.window = torch.from_numpy(a[name].copy())
+                    h.window = torch.from_numpy(a[name].copy()).to(self.device)
             self.state = st
             self.storage = FrameRolloutStorage(
                 self.cfg.num_envs,
