@@ -45,6 +45,14 @@ class PPOConfig:
     """Stop the epoch loop when approx. KL exceeds 1.5 * target_kl (off when null)."""
     normalize_advantage: bool = True
     """Normalise advantages per minibatch (mean 0, std 1)."""
+    imitation_coef: float = 0.0
+    """Initial weight of the imitation term (kickstarting / DAPG style, *decision*, issue
+    13): ``imitation_coef * imitation_decay ** update`` times the squared distance of the
+    policy mean to the privileged teacher's action (:mod:`drlth.rl.teacher`) on PPO's own
+    states, in units of the action half-range; dropped once it falls below 1 % of its start.
+    0 (default): off. Needs an env whose simulator the teacher can read."""
+    imitation_decay: float = 0.95
+    """Factor on the imitation weight per update (0.95: 1 % after 90 updates)."""
     normalize_returns: bool = True
     """Divide the learner's rewards by the running std of the discounted return
     (:mod:`drlth.rl.normalize`, SB3's ``VecNormalize(norm_reward=True)``); value targets and
@@ -68,6 +76,8 @@ class PPOConfig:
                 raise ConfigError(f"ppo.{name} must be > 0, got {getattr(self, name)}")
         if not (0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
             raise ConfigError("ppo.gamma must be in (0, 1] and ppo.gae_lambda in [0, 1]")
+        if self.imitation_coef < 0 or not 0.0 < self.imitation_decay <= 1.0:
+            raise ConfigError("ppo.imitation_coef must be >= 0 and ppo.imitation_decay in (0, 1]")
         if self.n_epochs < 1 or self.chunk_len < 1:
             raise ConfigError("ppo.n_epochs and ppo.chunk_len must be >= 1")
 

@@ -38,6 +38,8 @@ COLUMNS = (
     "steps_per_s",
     "return_scale",
     "critic_warmup",
+    "imitation_coef",
+    "imitation_loss",
 )
 
 

@@ -48,6 +48,7 @@ __all__ = [
     "explained_variance",
     "action_bounds",
     "gaussian_logp_entropy",
+    "imitation_loss",
     "policy_log_std",
     "ppo_loss",
     "refresh_history",
@@ -111,6 +112,8 @@ class LossStats:
     """Policy std of v [m/s] (mean over the minibatch)."""
     std_w: float
     """Policy std of w [rad/s] (mean over the minibatch)."""
+    imitation_loss: float = float("nan")
+    """Mean squared distance of the mean to the teacher's action (half-range units; NaN: off)."""
 
 
 def ppo_loss(
@@ -182,16 +185,33 @@ def evaluate_batch(model: torch.nn.Module, batch: dict[str, np.ndarray]):
     return model.forward_features(fr[win], fl[win], velocity, goal)  # [B, T, F] windows
 
 
+def imitation_loss(
+    mean: torch.Tensor, teacher: torch.Tensor, half_range: torch.Tensor
+) -> torch.Tensor:
+    r"""The imitation distance :math:`\frac1B \sum_b \sum_d ((\mu_{bd} - a^*_{bd}) / h_d)^2`.
+
+    :param mean: [B, 2] policy mean; ``teacher`` [B, 2] the teacher's actions;
+        ``half_range`` [2] half the action range (the paper's: 1 m/s and 1 rad/s).
+    """
+    return (((mean - teacher) / half_range) ** 2).sum(-1).mean()
+
+
 def minibatch_loss(
     model: torch.nn.Module,
     batch: dict[str, np.ndarray],
     cfg: PPOConfig,
     value_only: bool = False,
+    imitation_coef: float = 0.0,
+    half_range: np.ndarray | None = None,
 ) -> tuple[torch.Tensor, LossStats]:
-    """Loss of a frame-aware minibatch (``value_only``: see :func:`ppo_loss`)."""
+    """Loss of a frame-aware minibatch (``value_only``: see :func:`ppo_loss`).
+
+    With ``imitation_coef > 0`` (and not ``value_only``) the loss gains
+    ``imitation_coef * imitation_loss(mean, batch["teacher_actions"], half_range)``.
+    """
     out = evaluate_batch(model, batch)
     dev = out.mean.device
-    return ppo_loss(
+    loss, stats = ppo_loss(
         out.mean,
         out.value,
         policy_log_std(model, out),
@@ -202,6 +222,16 @@ def minibatch_loss(
         cfg,
         value_only=value_only,
     )
+    if imitation_coef > 0 and not value_only:
+        if half_range is None:
+            half_range = (ACTION_HIGH - ACTION_LOW) / 2
+        im = imitation_loss(
+            out.mean, _t(batch["teacher_actions"], dev), _t(np.asarray(half_range, np.float32), dev)
+        )
+        loss = loss + imitation_coef * im
+        stats.imitation_loss = im.item()
+        stats.loss = loss.item()
+    return loss, stats
 
 
 def value_parameters(model: torch.nn.Module) -> list[torch.nn.Parameter]:
@@ -240,6 +270,8 @@ def update(
     cfg: PPOConfig,
     rng: np.random.Generator,
     value_only: bool = False,
+    imitation_coef: float = 0.0,
+    half_range: np.ndarray | None = None,
 ) -> dict[str, float]:
     """The PPO update over one rollout: ``n_epochs`` passes of shuffled chunk minibatches.
 
@@ -247,7 +279,8 @@ def update(
     rule: approx. KL > 1.5 * target_kl, checked before the step) ends the update.
     With ``value_only`` (the critic warm-up) the loss is ``vf_coef * value_loss`` and only
     :func:`value_parameters` are trained: the policy, its std and the shared layers stay
-    as they are.
+    as they are. ``imitation_coef`` > 0 adds the imitation term towards
+    ``storage.teacher_actions`` (:func:`minibatch_loss`).
 
     :raises TrainingError: on a non-finite loss or gradient (nothing is applied).
     :returns: means over the gradient steps of the losses, approx. KL, entropy, clip
@@ -258,12 +291,12 @@ def update(
     if value_only:
         params = value_parameters(model)
         with only_trainable(params, model):
-            return _update(model, optimizer, storage, cfg, rng, params, value_only)
+            return _update(model, optimizer, storage, cfg, rng, params, True, 0.0, None)
     params = [p for p in model.parameters() if p.requires_grad]
-    return _update(model, optimizer, storage, cfg, rng, params, value_only)
+    return _update(model, optimizer, storage, cfg, rng, params, False, imitation_coef, half_range)
 
 
-def _update(model, optimizer, storage, cfg, rng, params, value_only):
+def _update(model, optimizer, storage, cfg, rng, params, value_only, imitation_coef, half_range):
     chunks = storage.chunks(cfg.chunk_len)
     per_mb = cfg.minibatch_size // cfg.chunk_len
     hist: dict[str, list[float]] = {}
@@ -273,7 +306,9 @@ def _update(model, optimizer, storage, cfg, rng, params, value_only):
         order = rng.permutation(len(chunks))
         for s in range(0, len(order), per_mb):
             batch = storage.chunk_batch(chunks[order[s : s + per_mb]], cfg.chunk_len)
-            loss, st = minibatch_loss(model, batch, cfg, value_only=value_only)
+            loss, st = minibatch_loss(
+                model, batch, cfg, value_only, imitation_coef=imitation_coef, half_range=half_range
+            )
             if not math.isfinite(st.loss):
                 raise TrainingError(
                     f"the PPO loss is not finite ({st.loss}; policy {st.policy_loss}, value "
@@ -391,6 +426,7 @@ def collect(
     generator: torch.Generator,
     threads: int = 0,
     normalizer: ReturnNormalizer | None = None,
+    teacher=None,
 ) -> tuple[np.ndarray, list[Episode]]:
     """Fill ``storage`` with one rollout, encoding only the newest frame per step.
 
@@ -404,14 +440,17 @@ def collect(
     :param normalizer: when given, it observes every reward, and the stored rewards (the
         learner's) are the env's divided by its scale after the rollout (plus the truncation
         bootstrap, already in the critic's units); the episodes' returns stay the env's own.
+    :param teacher: when given (``act() -> [E, 2]`` for the env's current state, e.g.
+        :func:`drlth.rl.teacher.make_teacher`), its actions are stored as
+        ``storage.teacher_actions``, the labels of the imitation term.
     :returns: (last_value [E] for GAE, finished episodes).
     :raises SensorDataError: on a non-finite observation.
     """
     with torch_threads(threads), torch.inference_mode():
-        return _collect(env, model, storage, state, gamma, generator, normalizer)
+        return _collect(env, model, storage, state, gamma, generator, normalizer, teacher)
 
 
-def _collect(env, model, storage, state, gamma, generator, normalizer):
+def _collect(env, model, storage, state, gamma, generator, normalizer, teacher):
     model.eval()
     dev = _model_device(model)
     E = storage.num_envs
@@ -433,6 +472,8 @@ def _collect(env, model, storage, state, gamma, generator, normalizer):
         action = out.mean + torch.exp(log_std) * noise.to(dev)
         logp, _ = gaussian_logp_entropy(out.mean, log_std, action)
         action_np = _np(action).astype(np.float32)
+        if teacher is not None:  # the label of the state acted upon, before the step
+            storage.teacher_actions[t] = np.asarray(teacher.act(), np.float32)
         next_obs, reward, terminated, truncated, info = env.step(np.clip(action_np, low, high))
         check_finite_obs(next_obs)
         terminated = np.asarray(terminated, bool)

@@ -59,6 +59,7 @@ class FrameRolloutStorage:
         self.dones = np.zeros((S, E), np.float32)  # episode ended after step t
         self.advantages = np.zeros((S, E), np.float32)
         self.returns = np.zeros((S, E), np.float32)
+        self.teacher_actions = np.zeros((S, E, 2), np.float32)  # labels of the imitation term
 
     # ------------------------------------------------------------------ writing
     def put_obs(self, t: int, obs: dict[str, np.ndarray], age: np.ndarray) -> None:
@@ -146,6 +147,7 @@ class FrameRolloutStorage:
             "values": self.values[t, env],
             "advantages": self.advantages[t, env],
             "returns": self.returns[t, env],
+            "teacher_actions": self.teacher_actions[t, env],
         }
 
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PrivilegedTeacher", "TeacherConfig"]
+__all__ = ["MixedTeacher", "PrivilegedTeacher", "TeacherConfig", "make_teacher"]
 
 V_MAX, W_MAX = 2.0, 1.0
 HALF_W = 0.75  # robot half width [m]
@@ -135,3 +135,26 @@ class PrivilegedTeacher:
             wcmd = v * kappa
             out[e] = (np.clip(v, 0.0, V_MAX), np.clip(wcmd, -W_MAX, W_MAX))
         return out
+
+
+class MixedTeacher:
+    """One teacher per part of a :class:`~drlth.rl.mixed.MixedVecEnv`, actions concatenated."""
+
+    def __init__(self, teachers: list) -> None:
+        self.teachers = list(teachers)
+
+    def act(self) -> np.ndarray:
+        """[E, 2] float32 over all parts, in the mixed env's order."""
+        return np.concatenate([np.asarray(t.act(), np.float32) for t in self.teachers])
+
+
+def make_teacher(env, config: TeacherConfig | None = None):
+    """The privileged teacher of a DRL-TH VectorEnv or of a MixedVecEnv of them."""
+    parts = getattr(env, "parts", None)
+    if parts is not None:
+        return MixedTeacher([make_teacher(p, config) for p in parts])
+    if not hasattr(env, "core"):
+        raise TypeError(
+            f"{type(env).__name__} has no simulator state (env.core) for the privileged teacher"
+        )
+    return PrivilegedTeacher(env, config)

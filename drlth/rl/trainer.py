@@ -46,7 +46,15 @@ from drlth.rl.curriculum import Curriculum
 from drlth.rl.logger import RunLogger
 from drlth.rl.mixed import MixedVecEnv
 from drlth.rl.normalize import ReturnNormalizer
-from drlth.rl.ppo import Episode, RolloutState, advantages, collect, refresh_history, update
+from drlth.rl.ppo import (
+    Episode,
+    RolloutState,
+    action_bounds,
+    advantages,
+    collect,
+    refresh_history,
+    update,
+)
 from drlth.rl.storage import FrameRolloutStorage
 from drlth.rl.validation import ValidationResult, validate
 from drlth.rl.vecinfo import REWARD_TERMS
@@ -61,6 +69,13 @@ def default_env_factory(env_id: str, num_envs: int, seed: int, history: int, **k
     from drlth.envs import make_vec
 
     return make_vec(env_id, num_envs=num_envs, seed=seed, history=history, **kwargs)
+
+
+def default_teacher_factory(env):
+    """The privileged teacher of the env (:func:`drlth.rl.teacher.make_teacher`)."""
+    from drlth.rl.teacher import make_teacher
+
+    return make_teacher(env)
 
 
 def default_model_factory(model_cfg: dict) -> torch.nn.Module:
@@ -107,6 +122,8 @@ class Trainer:
     :param run_dir: the run's directory.
     :param env_factory: ``(env_id, num_envs, seed, history, **env_kwargs) -> VectorEnv``.
     :param model_factory: ``(cfg.model) -> model`` following the drlth.models contract.
+    :param teacher_factory: ``(env) -> teacher`` (``act() -> [E, 2]``) for the imitation term
+        (``ppo.imitation_coef``); default :func:`drlth.rl.teacher.make_teacher`.
     """
 
     def __init__(
@@ -115,10 +132,13 @@ class Trainer:
         run_dir: str | Path,
         env_factory: EnvFactory | None = None,
         model_factory: ModelFactory | None = None,
+        teacher_factory: Callable[[Any], Any] | None = None,
     ) -> None:
         self.cfg = cfg
         self.run_dir = Path(run_dir)
         self.env_factory = env_factory or default_env_factory
+        self.teacher_factory = teacher_factory or default_teacher_factory
+        self.teacher = None  # the imitation term's labeller, while it is on
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)
         if cfg.sim_threads:
@@ -268,10 +288,21 @@ class Trainer:
 
         return validate(make_env, self.model, seeds, c.num_envs, c.history, c.collect_threads)
 
+    def imitation_coef(self) -> float:
+        """Weight of the imitation term for the next update: ``imitation_coef *
+        imitation_decay ** updates``, 0 once below 1 % of its start (or when off)."""
+        p = self.cfg.ppo
+        coef = p.imitation_coef * p.imitation_decay**self.updates
+        return coef if coef >= 0.01 * p.imitation_coef and coef > 0 else 0.0
+
+    def _set_env(self, env) -> None:
+        self.env = env
+        self.teacher = self.teacher_factory(env) if self.imitation_coef() > 0 else None
+
     def _open_stage(self, reset_seed: int) -> None:
         if self.env is not None:
             self.env.close()
-        self.env = self._make_env(reset_seed)
+        self._set_env(self._make_env(reset_seed))
         obs, _info = self.env.reset(seed=reset_seed)
         self.state = RolloutState.start(obs, self.cfg.history)
         if self.normalizer is not None:  # new episodes: their returns restart
@@ -290,6 +321,7 @@ class Trainer:
         """
         c = self.cfg
         t0 = time.perf_counter()
+        imitation = self.imitation_coef()
         last_value, episodes = collect(
             self.env,
             self.model,
@@ -299,10 +331,21 @@ class Trainer:
             self.torch_gen,
             threads=c.collect_threads,
             normalizer=self.normalizer,
+            teacher=self.teacher if imitation > 0 else None,
         )
         advantages(self.storage, last_value, c.ppo)
         warmup = self.warmup_left > 0  # critic warm-up: the value head alone
-        stats = update(self.model, self.optimizer, self.storage, c.ppo, self.rng, value_only=warmup)
+        low, high = action_bounds(self.env)
+        stats = update(
+            self.model,
+            self.optimizer,
+            self.storage,
+            c.ppo,
+            self.rng,
+            value_only=warmup,
+            imitation_coef=0.0 if warmup else imitation,
+            half_range=(high - low) / 2,
+        )
         self.warmup_left = max(0, self.warmup_left - 1)
         # the next rollout starts from windows of the updated encoder, not the stale ones
         refresh_history(self.model, self.storage, self.state, threads=c.collect_threads)
@@ -327,6 +370,9 @@ class Trainer:
         )
         row["val_sr"] = val_sr
         row["critic_warmup"] = float(warmup)
+        row["imitation_coef"] = 0.0 if warmup else imitation
+        if self.teacher is not None and self.imitation_coef() == 0.0:
+            self.teacher = None  # decayed away: no more labels
         if self.curriculum.should_promote():
             self.curriculum.promote()
             self._open_stage(reset_seed=_stage_seed(c.seed, self.curriculum.stage, c.num_envs))
@@ -468,7 +514,7 @@ class Trainer:
             raise CheckpointError(f"checkpoint {ckpt.path} does not fit this run: {exc}") from None
         stage = self.curriculum.stage
         if s.get("env_state") is not None:
-            self.env = self._make_env(_stage_seed(self.cfg.seed, stage, self.cfg.num_envs))
+            self._set_env(self._make_env(_stage_seed(self.cfg.seed, stage, self.cfg.num_envs)))
             self.env.reset(seed=_stage_seed(self.cfg.seed, stage, self.cfg.num_envs))
             if not hasattr(self.env, "set_state"):
                 raise CheckpointError(
