@@ -237,7 +237,9 @@ def minibatch_loss(
 def value_parameters(model: torch.nn.Module) -> list[torch.nn.Parameter]:
     """The parameters only the value output depends on (the critic layer of the head).
 
-    ``model.value_parameters()`` when the model has it, else ``model.head.critic``'s.
+    ``model.value_parameters()`` when the model has it, else ``model.head.critic``'s. They
+    must be the value's last affine layer: scaling them all scales the value (the trainer
+    rescales a cloned critic so).
 
     :raises ValueError: for a model with neither.
     """

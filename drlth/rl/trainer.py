@@ -54,6 +54,7 @@ from drlth.rl.ppo import (
     collect,
     refresh_history,
     update,
+    value_parameters,
 )
 from drlth.rl.storage import FrameRolloutStorage
 from drlth.rl.validation import ValidationResult, validate
@@ -173,6 +174,7 @@ class Trainer:
         self.global_step = 0
         self.updates = 0
         self.warmup_left = 0  # critic warm-up updates still to run
+        self.rescale_critic = False  # divide the critic by the return scale after a rollout
         self.episodes = 0
         self.env = None
         self.state: RolloutState | None = None
@@ -192,6 +194,8 @@ class Trainer:
         if cfg.init_weights:
             tr._load_init_weights(cfg.init_weights)
             tr.warmup_left = cfg.critic_warmup_updates  # a cloned critic: fit it first
+            # its values are raw returns; the learner's are scaled: rescale after rollout 1
+            tr.rescale_critic = cfg.ppo.normalize_returns
         if cfg.init_log_std is not None:
             tr._set_log_std(cfg.init_log_std)
         tr._open_stage(reset_seed=_stage_seed(cfg.seed, 0, cfg.num_envs))
@@ -288,6 +292,18 @@ class Trainer:
 
         return validate(make_env, self.model, seeds, c.num_envs, c.history, c.collect_threads)
 
+    def _rescale_critic(self, last_value: np.ndarray) -> np.ndarray:
+        """Put a cloned critic (fitted to raw discounted returns, :mod:`drlth.rl.bc`) into the
+        normalised units: divide its last (affine) layer, and the rollout's values, by the
+        return scale measured on the first rollout."""
+        scale = self.normalizer.scale
+        with torch.no_grad():
+            for p in value_parameters(self.model):
+                p.div_(scale)
+        self.storage.values /= scale
+        self.rescale_critic = False
+        return last_value / scale
+
     def imitation_coef(self) -> float:
         """Weight of the imitation term for the next update: ``imitation_coef *
         imitation_decay ** updates``, 0 once below 1 % of its start (or when off)."""
@@ -333,6 +349,8 @@ class Trainer:
             normalizer=self.normalizer,
             teacher=self.teacher if imitation > 0 else None,
         )
+        if self.rescale_critic:
+            last_value = self._rescale_critic(last_value)
         advantages(self.storage, last_value, c.ppo)
         warmup = self.warmup_left > 0  # critic warm-up: the value head alone
         low, high = action_bounds(self.env)
@@ -484,6 +502,7 @@ class Trainer:
             "env_state": env_state,
             "return_norm": return_norm,
             "warmup_left": self.warmup_left,
+            "rescale_critic": self.rescale_critic,
             "hist_dtype": str(st.fr_hist.window.dtype) if st.fr_hist.window is not None else None,
         }
         return save_checkpoint(
@@ -508,6 +527,7 @@ class Trainer:
             self.updates = int(s["updates"])
             self.episodes = int(s["episodes"])
             self.warmup_left = int(s.get("warmup_left", 0))
+            self.rescale_critic = bool(s.get("rescale_critic", False))
             if self.normalizer is not None and s.get("return_norm") is not None:
                 self.normalizer.load_state_dict(s["return_norm"], a["return_norm_ret"])
         except (KeyError, RuntimeError, ValueError, TypeError) as exc:

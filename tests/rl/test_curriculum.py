@@ -205,3 +205,33 @@ def test_critic_warmup_after_a_cloned_start_and_after_a_promotion(tmp_path):
     tr.close()
     # 2 warm-up updates after the cloned start; promotion after update 3; 2 more after it
     assert flags == [1.0, 1.0, 0.0, 1.0, 1.0, 0.0]
+
+
+def test_a_cloned_critic_is_rescaled_to_normalised_returns_once(tmp_path):
+    from drlth.models.checkpoint import save_model
+
+    torch.manual_seed(0)
+    save_model(default_model_factory(SMALL), tmp_path / "bc")
+    over = {
+        "model": SMALL,
+        "init_weights": str(tmp_path / "bc"),
+        "critic_warmup_updates": 2,
+        "ppo": {"learning_rate": 1e-12},  # the updates themselves move nothing visible
+        "curriculum": {"min_steps": 10**9},
+    }
+    tr = Trainer.create(
+        _cfg(**over),
+        tmp_path / "r",
+        env_factory=fake_env_factory,
+        model_factory=default_model_factory,
+    )
+    w0 = tr.model.head.critic.weight.detach().clone()
+    b0 = tr.model.head.critic.bias.detach().clone()
+    tr.train_update()
+    scale = tr.normalizer.scale
+    assert abs(scale - 1.0) > 0.05
+    torch.testing.assert_close(tr.model.head.critic.weight, w0 / scale, rtol=1e-4, atol=1e-7)
+    torch.testing.assert_close(tr.model.head.critic.bias, b0 / scale, rtol=1e-4, atol=1e-7)
+    tr.train_update()  # only once
+    torch.testing.assert_close(tr.model.head.critic.weight, w0 / scale, rtol=1e-4, atol=1e-7)
+    tr.close()
