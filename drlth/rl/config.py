@@ -9,7 +9,7 @@ coefficient 0.01, clip 0.1. Values the paper does not give are marked
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from drlth.errors import ConfigError
 
@@ -45,6 +45,20 @@ class PPOConfig:
     """Stop the epoch loop when approx. KL exceeds 1.5 * target_kl (off when null)."""
     normalize_advantage: bool = True
     """Normalise advantages per minibatch (mean 0, std 1)."""
+    imitation_coef: float = 0.0
+    """Initial weight of the imitation term (kickstarting / DAPG style, *decision*, issue
+    13): ``imitation_coef * imitation_decay ** update`` times the squared distance of the
+    policy mean to the privileged teacher's action (:mod:`drlth.rl.teacher`) on PPO's own
+    states, in units of the action half-range; dropped once it falls below 1 % of its start.
+    0 (default): off. Needs an env whose simulator the teacher can read."""
+    imitation_decay: float = 0.95
+    """Factor on the imitation weight per update (0.95: 1 % after 90 updates)."""
+    normalize_returns: bool = True
+    """Divide the learner's rewards by the running std of the discounted return
+    (:mod:`drlth.rl.normalize`, SB3's ``VecNormalize(norm_reward=True)``); value targets and
+    advantages are then in scaled units, while logs, episode returns and evaluation keep the
+    true reward (*decision*, issue 13: unscaled returns of tens made the value loss dominate
+    the shared trunk's gradient, docs/TRAINING.md)."""
 
     def __post_init__(self) -> None:
         if self.n_steps % self.chunk_len:
@@ -62,6 +76,8 @@ class PPOConfig:
                 raise ConfigError(f"ppo.{name} must be > 0, got {getattr(self, name)}")
         if not (0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1):
             raise ConfigError("ppo.gamma must be in (0, 1] and ppo.gae_lambda in [0, 1]")
+        if self.imitation_coef < 0 or not 0.0 < self.imitation_decay <= 1.0:
+            raise ConfigError("ppo.imitation_coef must be >= 0 and ppo.imitation_decay in (0, 1]")
         if self.n_epochs < 1 or self.chunk_len < 1:
             raise ConfigError("ppo.n_epochs and ppo.chunk_len must be >= 1")
 
@@ -70,11 +86,13 @@ class PPOConfig:
 class CurriculumConfig:
     """The paper's two-stage curriculum: conventional scenarios, then crowded ones.
 
-    Promotion rule (*decision*): move from stage k to k+1 once at least
-    ``min_steps`` env steps were spent in stage k and the success rate over the
-    last ``window`` finished episodes of stage k is >= ``promote_sr``; or,
-    whatever the success rate, after ``max_steps`` env steps in stage k
-    (when set). The last stage runs until ``total_timesteps``.
+    Promotion rule (*decision*): move from stage k to k+1 once at least ``min_steps`` env
+    steps were spent in stage k and the success rate is >= ``promote_sr``: by default
+    (``promote_on: validation``) the deterministic policy's over ``validation_episodes``
+    episodes of the validation seeds (990,000-999,999), run every ``validation_every``
+    updates; with ``promote_on: rolling`` the stochastic training policy's over the last
+    ``window`` finished episodes of stage k. Whatever the success rate, a stage is left
+    after ``max_steps`` env steps (when set). The last stage runs until ``total_timesteps``.
     """
 
     stages: tuple[str, ...] = ("DRLTH/Town02-Stage1-v0", "DRLTH/Town02-Stage2-v0")
@@ -87,6 +105,22 @@ class CurriculumConfig:
     """Env steps to spend in a stage before promotion is considered."""
     max_steps: int | None = None
     """Env steps after which a stage is left whatever its success rate (null: never)."""
+    promote_on: Literal["validation", "rolling"] = "validation"
+    """Which success rate promotes (*decision*, issue 13): ``validation``, the deterministic
+    policy's on validation seeds (what evaluation measures; the stochastic policy's rolling
+    SR is lower by its noise and lags by ``window`` episodes); ``rolling``, the first
+    build's rule."""
+    validation_episodes: int = 20
+    """Deterministic episodes per validation (*decision*: 20, as a cell of Table II)."""
+    validation_every: int = 10
+    """Updates between validations once ``min_steps`` are spent in the stage (*decision*: a
+    validation of 20 Task 1 episodes costs about as many env steps as 10 updates of 8 x 128)."""
+    validation_seed_offset: int = 0
+    """First validation seed = 990,000 + this (``drlth eval --split tuning`` seeds)."""
+    stage2_task1_fraction: float = 0.25
+    """Share of the envs that keep running the first stage's scenario in later stages,
+    ``round(fraction * num_envs)`` of them (*decision*, issue 13: without it PPO unlearned
+    Task 1 in the crowded stage, docs/TRAINING.md). 0 turns it off."""
 
     def __post_init__(self) -> None:
         if not self.stages:
@@ -95,6 +129,17 @@ class CurriculumConfig:
             raise ConfigError(f"curriculum.promote_sr must be in [0, 1], got {self.promote_sr}")
         if self.window < 1:
             raise ConfigError("curriculum.window must be >= 1")
+        if self.promote_on not in ("validation", "rolling"):
+            raise ConfigError(
+                f"curriculum.promote_on must be 'validation' or 'rolling', got {self.promote_on!r}"
+            )
+        if self.validation_episodes < 1 or self.validation_every < 1:
+            raise ConfigError("curriculum.validation_episodes and validation_every must be >= 1")
+        if not 0.0 <= self.stage2_task1_fraction < 1.0:
+            raise ConfigError(
+                f"curriculum.stage2_task1_fraction must be in [0, 1), got "
+                f"{self.stage2_task1_fraction}"
+            )
 
 
 @dataclass(frozen=True)
@@ -131,9 +176,11 @@ class TrainConfig:
     :mod:`drlth.rl.bc` (*decision*; null: random init). Its architecture must equal
     ``model``'s; ``log_std`` is taken from it too unless ``init_log_std`` is set. Ignored on
     resume."""
-    init_log_std: float | None = None
-    """Overrides the ``log_std`` of ``init_weights`` (both action dimensions), e.g. a narrow
-    exploration noise around a cloned policy (*decision*). Ignored without ``init_weights``."""
+    init_log_std: float | tuple[float, float] | None = None
+    """The policy's log-std at the start of a new run, one number for both actions or per
+    action ``[v, w]``, e.g. ``[-1.0, -1.5]``; it replaces the log-std of ``init_weights``
+    or of the random init (*decision*: a narrow noise around a cloned policy, docs/TRAINING.md;
+    null: keep it). Ignored on resume."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO hyperparameters."""
     curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
@@ -162,18 +209,37 @@ class TrainConfig:
     bfloat16 is emulated."""
     log: LogConfig = field(default_factory=LogConfig)
     """Logging options."""
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    """Where the network acts and learns: ``auto`` (CUDA when available, else the CPU),
+    ``cpu`` or ``cuda`` (an error without CUDA). The simulator, the rollout storage and the
+    action noise's generator stay on the CPU, so a seed gives the same actions on both."""
+    critic_warmup_updates: int = 5
+    """Updates that train the value head only (policy, log-std and shared layers frozen)
+    after a start from ``init_weights`` and after each curriculum promotion (*decision*,
+    issue 13: a cloned critic predicts unnormalised returns, and a new stage has new
+    returns, so the first policy updates would follow a wrong critic's advantages). 0: off."""
 
     def __post_init__(self) -> None:
         if self.num_envs < 1 or self.total_timesteps < 1 or self.history < 1:
             raise ConfigError("num_envs, total_timesteps and history must be >= 1")
         if self.checkpoint_every < 1 or self.keep_checkpoints < 1:
             raise ConfigError("checkpoint_every and keep_checkpoints must be >= 1")
+        if self.device not in ("auto", "cpu", "cuda"):
+            raise ConfigError(f"device must be 'auto', 'cpu' or 'cuda', got {self.device!r}")
         if self.precision not in ("fp32", "bf16"):
             raise ConfigError(f"precision must be 'fp32' or 'bf16', got {self.precision!r}")
+        if self.critic_warmup_updates < 0:
+            raise ConfigError(
+                f"critic_warmup_updates must be >= 0, got {self.critic_warmup_updates}"
+            )
         if self.sim_threads < 0:
             raise ConfigError(f"sim_threads must be >= 0, got {self.sim_threads}")
-        if self.init_log_std is not None and not -6.0 <= self.init_log_std <= 1.0:
-            raise ConfigError(f"init_log_std must be in [-6, 1], got {self.init_log_std}")
+        if self.init_log_std is not None:
+            stds = (
+                self.init_log_std if isinstance(self.init_log_std, tuple) else (self.init_log_std,)
+            )
+            if not all(-6.0 <= x <= 1.0 for x in stds):
+                raise ConfigError(f"init_log_std must be in [-6, 1], got {self.init_log_std}")
         batch = self.num_envs * self.ppo.n_steps
         if batch % self.ppo.minibatch_size:
             raise ConfigError(

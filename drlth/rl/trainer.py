@@ -44,8 +44,20 @@ from drlth.rl.checkpoint import (
 from drlth.rl.config import TrainConfig
 from drlth.rl.curriculum import Curriculum
 from drlth.rl.logger import RunLogger
-from drlth.rl.ppo import Episode, RolloutState, advantages, collect, update
+from drlth.rl.mixed import MixedVecEnv
+from drlth.rl.normalize import ReturnNormalizer
+from drlth.rl.ppo import (
+    Episode,
+    RolloutState,
+    action_bounds,
+    advantages,
+    collect,
+    refresh_history,
+    update,
+    value_parameters,
+)
 from drlth.rl.storage import FrameRolloutStorage
+from drlth.rl.validation import ValidationResult, validate
 from drlth.rl.vecinfo import REWARD_TERMS
 from drlth.sim import set_numba_threads
 
@@ -60,6 +72,13 @@ def default_env_factory(env_id: str, num_envs: int, seed: int, history: int, **k
     return make_vec(env_id, num_envs=num_envs, seed=seed, history=history, **kwargs)
 
 
+def default_teacher_factory(env):
+    """The privileged teacher of the env (:func:`drlth.rl.teacher.make_teacher`)."""
+    from drlth.rl.teacher import make_teacher
+
+    return make_teacher(env)
+
+
 def default_model_factory(model_cfg: dict) -> torch.nn.Module:
     """``drlth.models.build_model`` of the strictly loaded ``ModelConfig``."""
     from drlth.models import ModelConfig, build_model
@@ -67,8 +86,34 @@ def default_model_factory(model_cfg: dict) -> torch.nn.Module:
     return build_model(load_dataclass(ModelConfig, model_cfg, "model"))
 
 
-def _stage_seed(seed: int, stage: int, restart: int = 0) -> int:
-    return int(seed + 1_000_003 * stage + 7919 * restart)
+#: Training reset seeds stay below the validation range (990,000-999,999; drlth.eval.runner).
+TRAIN_SEED_LIMIT = 990_000
+
+
+def resolve_device(name: str) -> torch.device:
+    """The torch device of ``TrainConfig.device`` (``auto``: CUDA when available).
+
+    :raises ConfigError: for ``cuda`` without a usable CUDA device.
+    """
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(
+            f"device: cuda was requested but CUDA is not available (torch {torch.__version__}, "
+            f"built with CUDA {torch.version.cuda}); use device: cpu or auto"
+        )
+    if name not in ("cpu", "cuda"):
+        raise ConfigError(f"device must be 'auto', 'cpu' or 'cuda', got {name!r}")
+    return torch.device(name)
+
+
+def _stage_seed(seed: int, stage: int, num_envs: int, restart: int = 0) -> int:
+    """Reset seed of a stage's envs (env e gets this + e), inside the training range.
+
+    (The first build used ``seed + 1_000_003 stage + 7919 restart``, which put stage 2's
+    first episodes on held-out evaluation seeds, 1,000,000 and up.)
+    """
+    return int((seed + 100_003 * stage + 7919 * restart) % (TRAIN_SEED_LIMIT - num_envs))
 
 
 class Trainer:
@@ -78,6 +123,8 @@ class Trainer:
     :param run_dir: the run's directory.
     :param env_factory: ``(env_id, num_envs, seed, history, **env_kwargs) -> VectorEnv``.
     :param model_factory: ``(cfg.model) -> model`` following the drlth.models contract.
+    :param teacher_factory: ``(env) -> teacher`` (``act() -> [E, 2]``) for the imitation term
+        (``ppo.imitation_coef``); default :func:`drlth.rl.teacher.make_teacher`.
     """
 
     def __init__(
@@ -86,18 +133,23 @@ class Trainer:
         run_dir: str | Path,
         env_factory: EnvFactory | None = None,
         model_factory: ModelFactory | None = None,
+        teacher_factory: Callable[[Any], Any] | None = None,
     ) -> None:
         self.cfg = cfg
         self.run_dir = Path(run_dir)
         self.env_factory = env_factory or default_env_factory
+        self.teacher_factory = teacher_factory or default_teacher_factory
+        self.teacher = None  # the imitation term's labeller, while it is on
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)
         if cfg.sim_threads:
             set_numba_threads(cfg.sim_threads)
         keep_freed_memory()  # big activations reuse heap memory (no page faults per update)
+        self.device = resolve_device(cfg.device)
         with torch.random.fork_rng():
             torch.manual_seed(cfg.seed)
             self.model = (model_factory or default_model_factory)(dict(cfg.model))
+        self.model.to(self.device)
         if cfg.precision != "fp32":
             from drlth.models.encoders import bf16_native, set_encoder_precision
 
@@ -105,7 +157,7 @@ class Trainer:
                 raise ConfigError(
                     f"precision {cfg.precision!r} needs a model with drlth FPV/BEV encoders"
                 )
-            if not bf16_native():
+            if self.device.type == "cpu" and not bf16_native():
                 warnings.warn(
                     "this CPU has no native bfloat16: precision bf16 will be slow", stacklevel=2
                 )
@@ -116,8 +168,13 @@ class Trainer:
         self.rng = np.random.default_rng(cfg.seed)
         self.torch_gen = torch.Generator().manual_seed(cfg.seed)
         self.curriculum = Curriculum(cfg.curriculum)
+        self.normalizer = (
+            ReturnNormalizer(cfg.num_envs, cfg.ppo.gamma) if cfg.ppo.normalize_returns else None
+        )
         self.global_step = 0
         self.updates = 0
+        self.warmup_left = 0  # critic warm-up updates still to run
+        self.rescale_critic = False  # divide the critic by the return scale after a rollout
         self.episodes = 0
         self.env = None
         self.state: RolloutState | None = None
@@ -136,7 +193,12 @@ class Trainer:
         tr = cls(cfg, run_dir, **factories)
         if cfg.init_weights:
             tr._load_init_weights(cfg.init_weights)
-        tr._open_stage(reset_seed=_stage_seed(cfg.seed, 0))
+            tr.warmup_left = cfg.critic_warmup_updates  # a cloned critic: fit it first
+            # its values are raw returns; the learner's are scaled: rescale after rollout 1
+            tr.rescale_critic = cfg.ppo.normalize_returns
+        if cfg.init_log_std is not None:
+            tr._set_log_std(cfg.init_log_std)
+        tr._open_stage(reset_seed=_stage_seed(cfg.seed, 0, cfg.num_envs))
         tr.logger = RunLogger(run_dir, cfg.log.csv, cfg.log.tensorboard)
         return tr
 
@@ -150,7 +212,12 @@ class Trainer:
         """
         run_dir = Path(run_dir)
         ckpt = load_checkpoint(find_latest(run_dir / "checkpoints"))
-        saved = load_dataclass(TrainConfig, ckpt.state["config"], "checkpoint config")
+        from drlth.models.checkpoint import legacy_model_mapping
+
+        raw = dict(ckpt.state["config"])
+        if isinstance(raw.get("model"), dict):  # a run from before a model field existed
+            raw["model"] = legacy_model_mapping(raw["model"], ckpt.model)
+        saved = load_dataclass(TrainConfig, raw, "checkpoint config")
         if cfg is not None:
             a, b = to_dict(saved), to_dict(cfg)
             diff = sorted(k for k in a if a[k] != b[k] and k != "total_timesteps")
@@ -176,12 +243,15 @@ class Trainer:
             raise ConfigError(
                 f"init_weights {path} does not fit the run's model {dict(self.cfg.model)}: {exc}"
             ) from None
-        if self.cfg.init_log_std is not None:
-            log_std = getattr(self.model, "log_std", None)
-            if not isinstance(log_std, torch.nn.Parameter):
-                raise ConfigError("init_log_std needs a model with a log_std parameter")
-            with torch.no_grad():
-                log_std.fill_(float(self.cfg.init_log_std))
+
+    def _set_log_std(self, value: float | tuple[float, float]) -> None:
+        log_std = getattr(self.model, "log_std", None)
+        if not isinstance(log_std, torch.nn.Parameter) or log_std.shape != (2,):
+            raise ConfigError("init_log_std needs a model with a log_std parameter of shape [2]")
+        from drlth.models.network import log_std_tensor
+
+        with torch.no_grad():
+            log_std.copy_(log_std_tensor(value).to(log_std))
 
     def close(self) -> None:
         """Close the env and the logs."""
@@ -191,18 +261,68 @@ class Trainer:
         if self.logger is not None:
             self.logger.close()
 
+    @property
+    def retained_envs(self) -> int:
+        """Envs (the first ones) running the first stage's scenario in a later stage."""
+        c = self.cfg
+        if self.curriculum.stage == 0:
+            return 0
+        return int(round(c.curriculum.stage2_task1_fraction * c.num_envs))
+
     def _make_env(self, seed: int):
         c = self.cfg
-        return self.env_factory(
-            self.curriculum.env_id, c.num_envs, seed, history=1, **dict(c.env_kwargs)
-        )
+        kw = dict(c.env_kwargs)
+        n1 = self.retained_envs
+        if n1 == 0:
+            return self.env_factory(self.curriculum.env_id, c.num_envs, seed, history=1, **kw)
+        first = self.env_factory(c.curriculum.stages[0], n1, seed, history=1, **kw)
+        rest = self.env_factory(self.curriculum.env_id, c.num_envs - n1, seed + n1, history=1, **kw)
+        return MixedVecEnv([first, rest])
+
+    def validate(self) -> ValidationResult:
+        """Deterministic episodes of the current stage on validation seeds (no training RNG)."""
+        from drlth.eval.runner import tuning_seeds
+
+        c, cur = self.cfg, self.curriculum.cfg
+        seeds = tuning_seeds(cur.validation_episodes, cur.validation_seed_offset)
+        env_id = self.curriculum.env_id
+
+        def make_env(n: int, seed: int):
+            return self.env_factory(env_id, n, seed, history=1, **dict(c.env_kwargs))
+
+        return validate(make_env, self.model, seeds, c.num_envs, c.history, c.collect_threads)
+
+    def _rescale_critic(self, last_value: np.ndarray) -> np.ndarray:
+        """Put a cloned critic (fitted to raw discounted returns, :mod:`drlth.rl.bc`) into the
+        normalised units: divide its last (affine) layer, and the rollout's values, by the
+        return scale measured on the first rollout."""
+        scale = self.normalizer.scale
+        with torch.no_grad():
+            for p in value_parameters(self.model):
+                p.div_(scale)
+        self.storage.values /= scale
+        self.rescale_critic = False
+        return last_value / scale
+
+    def imitation_coef(self) -> float:
+        """Weight of the imitation term for the next update: ``imitation_coef *
+        imitation_decay ** updates``, 0 once below 1 % of its start (or when off)."""
+        p = self.cfg.ppo
+        coef = p.imitation_coef * p.imitation_decay**self.updates
+        return coef if coef >= 0.01 * p.imitation_coef and coef > 0 else 0.0
+
+    def _set_env(self, env) -> None:
+        self.env = env
+        self.teacher = self.teacher_factory(env) if self.imitation_coef() > 0 else None
 
     def _open_stage(self, reset_seed: int) -> None:
         if self.env is not None:
             self.env.close()
-        self.env = self._make_env(reset_seed)
+        self._set_env(self._make_env(reset_seed))
         obs, _info = self.env.reset(seed=reset_seed)
         self.state = RolloutState.start(obs, self.cfg.history)
+        if self.normalizer is not None:  # new episodes: their returns restart
+            self.normalizer.ret[:] = 0.0
         fpv_shape = obs["fpv"].shape[2:]
         bev_shape = obs["bev"].shape[2:]
         self.storage = FrameRolloutStorage(
@@ -217,6 +337,7 @@ class Trainer:
         """
         c = self.cfg
         t0 = time.perf_counter()
+        imitation = self.imitation_coef()
         last_value, episodes = collect(
             self.env,
             self.model,
@@ -225,9 +346,27 @@ class Trainer:
             c.ppo.gamma,
             self.torch_gen,
             threads=c.collect_threads,
+            normalizer=self.normalizer,
+            teacher=self.teacher if imitation > 0 else None,
         )
+        if self.rescale_critic:
+            last_value = self._rescale_critic(last_value)
         advantages(self.storage, last_value, c.ppo)
-        stats = update(self.model, self.optimizer, self.storage, c.ppo, self.rng)
+        warmup = self.warmup_left > 0  # critic warm-up: the value head alone
+        low, high = action_bounds(self.env)
+        stats = update(
+            self.model,
+            self.optimizer,
+            self.storage,
+            c.ppo,
+            self.rng,
+            value_only=warmup,
+            imitation_coef=0.0 if warmup else imitation,
+            half_range=(high - low) / 2,
+        )
+        self.warmup_left = max(0, self.warmup_left - 1)
+        # the next rollout starts from windows of the updated encoder, not the stale ones
+        refresh_history(self.model, self.storage, self.state, threads=c.collect_threads)
         self.storage.roll_prefix()
         steps = c.num_envs * c.ppo.n_steps
         elapsed = time.perf_counter() - t0
@@ -235,11 +374,27 @@ class Trainer:
         self.updates += 1
         self.episodes += len(episodes)
         stage, env_id = self.curriculum.stage, self.curriculum.env_id
-        self.curriculum.record([e.success for e in episodes], steps)
-        row = self._row(episodes, stats, steps / elapsed, stage, env_id)
+        n1 = self.retained_envs
+        own = [e for e in episodes if e.env >= n1]  # this stage's envs, not the retained ones
+        self.curriculum.record([e.success for e in own], steps)
+        val_sr = float("nan")
+        if self.curriculum.needs_validation():
+            val_sr = self.validate().success_rate
+            self.curriculum.record_validation(val_sr)
+        row = self._row(own, stats, steps / elapsed, stage, env_id)
+        retained = [e for e in episodes if e.env < n1]
+        row["sr_task1"] = (
+            float(np.mean([e.success for e in retained])) if retained else float("nan")
+        )
+        row["val_sr"] = val_sr
+        row["critic_warmup"] = float(warmup)
+        row["imitation_coef"] = 0.0 if warmup else imitation
+        if self.teacher is not None and self.imitation_coef() == 0.0:
+            self.teacher = None  # decayed away: no more labels
         if self.curriculum.should_promote():
             self.curriculum.promote()
-            self._open_stage(reset_seed=_stage_seed(c.seed, self.curriculum.stage))
+            self._open_stage(reset_seed=_stage_seed(c.seed, self.curriculum.stage, c.num_envs))
+            self.warmup_left = c.critic_warmup_updates
         if self.logger is not None:
             self.logger.log(row)
         return row
@@ -257,6 +412,7 @@ class Trainer:
             "sr": float(np.mean([e.success for e in episodes])) if episodes else nan,
             "rolling_sr": self.curriculum.rolling_sr(),
             "steps_per_s": sps,
+            "return_scale": self.normalizer.scale if self.normalizer is not None else 1.0,
         }
         for k in REWARD_TERMS:
             vals = [e.terms[k] for e in episodes if k in e.terms]
@@ -327,6 +483,9 @@ class Trainer:
         arrays["prefix_fpv"] = self.storage.fpv[:, :P]
         arrays["prefix_bev"] = self.storage.bev[:, :P]
         arrays["torch_rng"] = self.torch_gen.get_state().numpy()
+        return_norm = None
+        if self.normalizer is not None:
+            return_norm, arrays["return_norm_ret"] = self.normalizer.state_dict()
         env_state = None
         if hasattr(self.env, "get_state"):
             env_state = split_arrays(self.env.get_state(), arrays, "env")
@@ -341,6 +500,9 @@ class Trainer:
             "curriculum": self.curriculum.state_dict(),
             "numpy_rng": self.rng.bit_generator.state,
             "env_state": env_state,
+            "return_norm": return_norm,
+            "warmup_left": self.warmup_left,
+            "rescale_critic": self.rescale_critic,
             "hist_dtype": str(st.fr_hist.window.dtype) if st.fr_hist.window is not None else None,
         }
         return save_checkpoint(
@@ -364,12 +526,16 @@ class Trainer:
             self.global_step = int(s["global_step"])
             self.updates = int(s["updates"])
             self.episodes = int(s["episodes"])
+            self.warmup_left = int(s.get("warmup_left", 0))
+            self.rescale_critic = bool(s.get("rescale_critic", False))
+            if self.normalizer is not None and s.get("return_norm") is not None:
+                self.normalizer.load_state_dict(s["return_norm"], a["return_norm_ret"])
         except (KeyError, RuntimeError, ValueError, TypeError) as exc:
             raise CheckpointError(f"checkpoint {ckpt.path} does not fit this run: {exc}") from None
         stage = self.curriculum.stage
         if s.get("env_state") is not None:
-            self.env = self._make_env(_stage_seed(self.cfg.seed, stage))
-            self.env.reset(seed=_stage_seed(self.cfg.seed, stage))
+            self._set_env(self._make_env(_stage_seed(self.cfg.seed, stage, self.cfg.num_envs)))
+            self.env.reset(seed=_stage_seed(self.cfg.seed, stage, self.cfg.num_envs))
             if not hasattr(self.env, "set_state"):
                 raise CheckpointError(
                     "the checkpoint holds an env state but the env cannot load it"
@@ -383,7 +549,7 @@ class Trainer:
             st.ep_terms = {k[9:]: a[k].copy() for k in a if k.startswith("ep_terms/")}
             for name, h in (("fr_hist", st.fr_hist), ("fl_hist", st.fl_hist)):
                 if name in a:
-                    h.window = torch.from_numpy(a[name].copy())
+                    h.window = torch.from_numpy(a[name].copy()).to(self.device)
             self.state = st
             self.storage = FrameRolloutStorage(
                 self.cfg.num_envs,
@@ -399,4 +565,8 @@ class Trainer:
                 "(the learner state is restored exactly)",
                 stacklevel=2,
             )
-            self._open_stage(reset_seed=_stage_seed(self.cfg.seed, stage, restart=self.updates))
+            self._open_stage(
+                reset_seed=_stage_seed(
+                    self.cfg.seed, stage, self.cfg.num_envs, restart=self.updates
+                )
+            )
