@@ -44,6 +44,9 @@ def _convert(tp: Any, value: Any, where: str) -> Any:
         args = get_args(tp)
         if value is None and type(None) in args:
             return None
+        options = [a for a in args if a is not type(None)]
+        if len(options) == 1:  # X | None: X's own error names the key that is wrong
+            return _convert(options[0], value, where)
         errors = []
         for a in args:
             if a is type(None):
