@@ -20,25 +20,42 @@ end of the recording); fitting V too gives PPO a useful critic from its first
 update.
 
 ``python -m drlth.rl.bc --env DRLTH/Town02-Stage1-v0 --out runs/bc`` writes
-``runs/bc/model`` (``config.json`` + ``model.safetensors``).
+``runs/bc/model`` (``config.json`` + ``model.safetensors``). The one-command recipe
+(:mod:`drlth.rl.recipe`) calls the same functions: :func:`collect_demos`, :func:`fit_bc`,
+:func:`dagger_student`, and keeps the data sets with :func:`save_demos` / :func:`load_demos`
+(``.npz`` read with ``allow_pickle=False``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
+import uuid
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from drlth.errors import CheckpointError
 from drlth.rl.alloc import keep_freed_memory
 from drlth.rl.ppo import action_bounds, evaluate_batch
 from drlth.rl.storage import FrameRolloutStorage, compute_gae
 from drlth.rl.vecinfo import final_info_value
 
-__all__ = ["collect_demos", "fit_bc"]
+__all__ = [
+    "BatchedStudent",
+    "collect_demos",
+    "dagger_student",
+    "fit_bc",
+    "load_demos",
+    "save_demos",
+]
+
+#: Arrays of a FrameRolloutStorage that a demonstrations file holds.
+DEMO_ARRAYS = ("fpv", "bev", "age", "velocity", "goal", "actions", "rewards", "dones", "returns")
 
 
 def collect_demos(
@@ -50,6 +67,9 @@ def collect_demos(
     gamma: float = 0.99,
     teacher=None,
     student_factory=None,
+    student=None,
+    history: int = 6,
+    progress: Callable[[int], None] | None = None,
 ) -> tuple[FrameRolloutStorage, dict]:
     """Run ``expert`` (+ noise) in a VectorEnv (history 1) for ``n_steps`` steps per env.
 
@@ -60,6 +80,10 @@ def collect_demos(
     :param student_factory: ``() -> Policy`` (one per env): when given, the *student's*
         action (+ noise) is executed and the teacher's is the label (DAgger, Ross et al.
         2011), so the data covers the states the student drives into.
+    :param student: a batched student instead (:class:`BatchedStudent`: ``act(obs) -> [E, 2]``,
+        ``episodes_ended(rows)``), one network call per step for all envs.
+    :param history: T of the storage's windows (the network's history).
+    :param progress: called with the env steps of each step (a progress bar's ``update``).
     :returns: (storage with obs, ``actions`` = clean expert labels, ``returns`` = discounted
         returns of the executed actions; summary dict: episodes, success rate, seconds).
     """
@@ -68,7 +92,7 @@ def collect_demos(
     E = env.num_envs
     experts = [expert_factory() for _ in range(E)] if teacher is None else []
     students = [student_factory() for _ in range(E)] if student_factory is not None else []
-    st = FrameRolloutStorage(E, n_steps, 6, obs["fpv"].shape[2:], obs["bev"].shape[2:])
+    st = FrameRolloutStorage(E, n_steps, history, obs["fpv"].shape[2:], obs["bev"].shape[2:])
     age = np.zeros(E, np.int64)
     low, high = action_bounds(env)
     succ, n_ep = 0, 0
@@ -85,7 +109,9 @@ def collect_demos(
                 ]
             ).astype(np.float32)
         base = label
-        if students:
+        if student is not None:
+            base = np.asarray(student.act(obs), np.float32)
+        elif students:
             base = np.stack(
                 [students[e].act({k: obs[k][e] for k in students[e].obs_keys}) for e in range(E)]
             ).astype(np.float32)
@@ -97,12 +123,16 @@ def collect_demos(
         if rows.size:
             succ += int(np.sum(final_info_value(info, "is_success", rows, False).astype(bool)))
             n_ep += rows.size
+            if student is not None:
+                student.episodes_ended(rows)
             for e in rows:
                 if experts:
                     experts[e].reset()
                 if students:
                     students[e].reset()
         age = np.where(done, 0, age + 1)
+        if progress is not None:
+            progress(E)
     _, st.returns[:] = compute_gae(
         st.rewards, np.zeros_like(st.rewards), st.dones, np.zeros(E, np.float32), gamma, 1.0
     )
@@ -124,10 +154,15 @@ def fit_bc(
     minibatch_size: int = 256,
     seed: int = 0,
     log=print,
+    progress: Callable[[int], None] | None = None,
+    deadline: float | None = None,
 ) -> list[dict]:
     """Fit mean and value of ``model`` to the labels in ``st`` (module docstring's loss).
 
     :param st: one storage or a list of them (DAgger's aggregated data sets).
+    :param progress: called with 1 after each minibatch (a progress bar's ``update``).
+    :param deadline: a ``time.perf_counter()`` value: no epoch starts after it (the first
+        always runs).
 
     :returns: one dict per epoch (mean action MSE, value MSE, seconds).
     """
@@ -143,6 +178,8 @@ def fit_bc(
     model.train()
     for ep in range(epochs):
         t0 = time.perf_counter()
+        if ep > 0 and deadline is not None and t0 >= deadline:
+            break
         # shuffle the chunks of each storage; minibatches never mix storages, and their
         # order is shuffled too when there are several
         groups = []
@@ -156,9 +193,10 @@ def fit_bc(
             i, ch = groups[g]
             b = stores[i].chunk_batch(ch, chunk_len)
             out = evaluate_batch(model, b)
-            da = (out.mean - torch.from_numpy(b["actions"])) ** 2  # [B, 2]
-            dv = (out.value - torch.from_numpy(b["returns"])) ** 2  # [B]
-            loss = (da / a_var).mean() + dv.mean() / g_var
+            dev = out.mean.device
+            da = (out.mean - torch.from_numpy(b["actions"]).to(dev)) ** 2  # [B, 2]
+            dv = (out.value - torch.from_numpy(b["returns"]).to(dev)) ** 2  # [B]
+            loss = (da / a_var.to(dev)).mean() + dv.mean() / g_var
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
@@ -166,6 +204,8 @@ def fit_bc(
             a_err += da.mean().item()
             v_err += dv.mean().item()
             n += 1
+            if progress is not None:
+                progress(1)
         row = {
             "epoch": ep + 1,
             "action_mse": a_err / n,
@@ -176,6 +216,112 @@ def fit_bc(
         log(json.dumps(row))
     model.eval()
     return hist
+
+
+class BatchedStudent:
+    """The deterministic policy (mean action) of ``model`` for all ``E`` envs of a VectorEnv
+    at once, with the incremental encoder's windows as in validation
+    (:mod:`drlth.rl.validation`): one network call per step instead of ``E``.
+
+    :param model: a ``drlth.models`` network (any device).
+    :param num_envs: E.
+    :param history: T of the model's windows.
+    :param threads: torch threads while acting.
+    """
+
+    def __init__(self, model: torch.nn.Module, num_envs: int, history: int, threads: int = 1):
+        from drlth.history import FrameHistory
+
+        self.model = model.eval()
+        self.threads = threads
+        p = next(model.parameters(), None)
+        self.device = p.device if p is not None else torch.device("cpu")
+        self.fr, self.fl = FrameHistory(history), FrameHistory(history)
+        self.new_ep = np.ones(num_envs, bool)  # the next frame starts an episode
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """Mean actions [E, 2] of the observations (newest frame of each env)."""
+        from drlth.rl.ppo import torch_threads
+
+        dev = self.device
+
+        def t(x):
+            return torch.from_numpy(np.ascontiguousarray(x)).to(dev)
+
+        with torch_threads(self.threads), torch.inference_mode():
+            fr, fl = self.model.encode(t(obs["fpv"][:, -1]), t(obs["bev"][:, -1]))
+            out = self.model.forward_features(
+                self.fr.push(fr, self.new_ep),
+                self.fl.push(fl, self.new_ep),
+                t(obs["velocity"]),
+                t(obs["goal"]),
+            )
+        self.new_ep[:] = False
+        return out.mean.float().cpu().numpy()
+
+    def episodes_ended(self, rows: np.ndarray) -> None:
+        """Envs ``rows`` start a new episode with their next observation."""
+        self.new_ep[rows] = True
+
+
+def dagger_student(model: torch.nn.Module, threads: int = 1) -> Callable[[], object]:
+    """A ``student_factory`` for :func:`collect_demos`: one deterministic
+    :class:`~drlth.rl.policy.TrainedPolicy` of ``model`` (on the CPU) per env."""
+    from drlth.rl.policy import TrainedPolicy
+
+    return lambda: TrainedPolicy(model, threads=threads)
+
+
+def save_demos(st: FrameRolloutStorage, path: str | Path, summary: dict | None = None) -> Path:
+    """Write a data set to ``path`` (``.npz``, compressed; no object arrays), atomically
+    (a temporary sibling, fsync'ed, then renamed).
+
+    :param summary: JSON-able dict stored beside the arrays (episodes, success rate...).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {k: np.ascontiguousarray(getattr(st, k)) for k in DEMO_ARRAYS}
+    arrays["history"] = np.array(st.history, np.int64)
+    arrays["summary_json"] = np.frombuffer(json.dumps(summary or {}).encode(), np.uint8)
+    tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:8]}")
+    try:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def load_demos(path: str | Path) -> tuple[FrameRolloutStorage, dict]:
+    """Read a data set of :func:`save_demos` (never unpickles).
+
+    :raises CheckpointError: a missing, unreadable or incomplete file.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise CheckpointError(f"demonstrations {path} cannot be read: {exc}") from None
+    missing = [k for k in (*DEMO_ARRAYS, "history") if k not in data]
+    if missing:
+        raise CheckpointError(f"demonstrations {path} lack the array(s) {', '.join(missing)}")
+    S, E = data["age"].shape
+    st = FrameRolloutStorage(
+        E, S, int(data["history"]), data["fpv"].shape[2:], data["bev"].shape[2:]
+    )
+    for k in DEMO_ARRAYS:
+        if getattr(st, k).shape != data[k].shape:
+            raise CheckpointError(
+                f"demonstrations {path}: {k} has shape {data[k].shape}, expected "
+                f"{getattr(st, k).shape}"
+            )
+        getattr(st, k)[...] = data[k]
+    summary = json.loads(bytes(data.get("summary_json", np.zeros(0, np.uint8))) or b"{}")
+    return st, summary
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -238,7 +384,6 @@ def main(argv: list[str] | None = None) -> int:
     torch.manual_seed(a.seed)
     if a.dagger:
         from drlth.models.checkpoint import load_model
-        from drlth.rl.policy import TrainedPolicy
 
         steps = list(a.dagger_steps) + [a.dagger_steps[-1]] * (len(a.dagger) - len(a.dagger_steps))
         data, record["student"] = [st], []
@@ -251,7 +396,7 @@ def main(argv: list[str] | None = None) -> int:
                 noise_std=tuple(a.dagger_noise),
                 seed=a.seed + 10_000 * r,
                 teacher=PrivilegedTeacher(env),
-                student_factory=lambda m=student: TrainedPolicy(m, threads=a.threads),
+                student_factory=dagger_student(student, threads=a.threads),
             )
             print(json.dumps({"student": path, **summary_r}), flush=True)
             data.append(st_r)

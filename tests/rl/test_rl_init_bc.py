@@ -147,3 +147,39 @@ def test_dagger_executes_the_student_and_labels_with_the_teacher():
     # ... while the robot executed the student's: it never moved, never reached a goal
     assert env.v.max() == 0.0
     assert summary["success_rate"] == 0.0 and summary["episodes"] == 2 * 4
+
+
+def test_batched_student_acts_as_one_trained_policy_per_env():
+    from drlth.rl.bc import BatchedStudent, dagger_student
+
+    torch.manual_seed(3)
+    net = TinyNet()
+    runs = []
+    for kw in ({"student_factory": dagger_student(net)}, {"student": BatchedStudent(net, 2, 6)}):
+        env = FakeNavVecEnv(num_envs=2, seed=0, max_steps=5)
+        st, summary = collect_demos(
+            env, None, 16, noise_std=(0.0, 0.0), seed=1, teacher=_BatchTeacher(env), **kw
+        )
+        runs.append((st, summary))
+    (a, sa), (b, sb) = runs
+    assert sa["episodes"] == sb["episodes"] >= 4  # windows restart at episode ends
+    # the same executed actions give the same trajectory (the slow reference: one per env)
+    np.testing.assert_allclose(a.goal, b.goal, atol=1e-5)
+    np.testing.assert_allclose(a.velocity, b.velocity, atol=1e-5)
+
+
+def test_demos_file_round_trips_and_never_unpickles(tmp_path):
+    from drlth.errors import CheckpointError
+    from drlth.rl.bc import DEMO_ARRAYS, load_demos, save_demos
+
+    env = FakeNavVecEnv(num_envs=2, seed=0, max_steps=9)
+    st, summary = collect_demos(env, _Bearing, 32, seed=1, history=3)
+    path = save_demos(st, tmp_path / "d.npz", {"episodes": summary["episodes"]})
+    back, meta = load_demos(path)
+    assert back.history == 3 and meta == {"episodes": summary["episodes"]}
+    for k in DEMO_ARRAYS:
+        np.testing.assert_array_equal(getattr(back, k), getattr(st, k))
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, fpv=np.array([{"a": 1}], dtype=object))
+    with pytest.raises(CheckpointError, match="bad.npz"):
+        load_demos(bad)
