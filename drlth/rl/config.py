@@ -121,10 +121,18 @@ class CurriculumConfig:
     """Share of the envs that keep running the first stage's scenario in later stages,
     ``round(fraction * num_envs)`` of them (*decision*, issue 13: without it PPO unlearned
     Task 1 in the crowded stage, docs/TRAINING.md). 0 turns it off."""
+    start_stage: int = 0
+    """Stage (index into ``stages``) a new run starts in; the one-command recipe's
+    ``ppo_stage2`` phase starts in 1 (:mod:`drlth.rl.recipe`)."""
 
     def __post_init__(self) -> None:
         if not self.stages:
             raise ConfigError("curriculum.stages must name at least one env id")
+        if not 0 <= self.start_stage < len(self.stages):
+            raise ConfigError(
+                f"curriculum.start_stage must index curriculum.stages (0..{len(self.stages) - 1})"
+                f", got {self.start_stage}"
+            )
         if not 0.0 <= self.promote_sr <= 1.0:
             raise ConfigError(f"curriculum.promote_sr must be in [0, 1], got {self.promote_sr}")
         if self.window < 1:

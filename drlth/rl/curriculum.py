@@ -26,7 +26,7 @@ class Curriculum:
 
     def __init__(self, cfg: CurriculumConfig) -> None:
         self.cfg = cfg
-        self.stage = 0
+        self.stage = cfg.start_stage
         self.stage_steps = 0
         self.recent: deque[bool] = deque(maxlen=cfg.window)
         self.val_sr: float | None = None  # last validation SR of this stage

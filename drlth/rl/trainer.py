@@ -198,7 +198,9 @@ class Trainer:
             tr.rescale_critic = cfg.ppo.normalize_returns
         if cfg.init_log_std is not None:
             tr._set_log_std(cfg.init_log_std)
-        tr._open_stage(reset_seed=_stage_seed(cfg.seed, 0, cfg.num_envs))
+        # the first stage's seed as before; a run that starts later (curriculum.start_stage)
+        # uses that stage's, as a promotion would
+        tr._open_stage(reset_seed=_stage_seed(cfg.seed, tr.curriculum.stage, cfg.num_envs))
         tr.logger = RunLogger(run_dir, cfg.log.csv, cfg.log.tensorboard)
         return tr
 
@@ -420,13 +422,23 @@ class Trainer:
         row.update(stats)
         return row
 
-    def train(self, max_updates: int | None = None, max_seconds: float | None = None) -> None:
+    def train(
+        self,
+        max_updates: int | None = None,
+        max_seconds: float | None = None,
+        callback: Callable[[dict[str, Any]], bool] | None = None,
+        desc: str | None = None,
+    ) -> None:
         """Train until ``total_timesteps`` (or ``max_updates`` more updates, or until the
         first update that ends after ``max_seconds`` of wall time in this call; at least one).
 
         Checkpoints every ``checkpoint_every`` updates and at the end. A
         non-finite observation, reward, loss or gradient raises before anything
         is written.
+
+        :param callback: called with each update's row (after it is logged, before that
+            update's checkpoint); returning True ends training after this update.
+        :param desc: the progress bar's description (e.g. the recipe's phase).
         """
         c = self.cfg
         bar = None
@@ -434,7 +446,11 @@ class Trainer:
             from tqdm import tqdm
 
             bar = tqdm(
-                total=c.total_timesteps, initial=self.global_step, unit="step", dynamic_ncols=True
+                total=c.total_timesteps,
+                initial=self.global_step,
+                unit="step",
+                dynamic_ncols=True,
+                desc=desc,
             )
         done = 0
         t_start = time.perf_counter()
@@ -456,8 +472,11 @@ class Trainer:
                         sr=f"{row['rolling_sr']:.2f}",
                         sps=f"{row['steps_per_s']:.0f}",
                     )
+                stop = callback is not None and bool(callback(row))
                 if self.updates % c.checkpoint_every == 0:
                     self.save()
+                if stop:
+                    break
             if self.updates % c.checkpoint_every != 0:
                 self.save()
         finally:
