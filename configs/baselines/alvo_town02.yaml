@@ -1,5 +1,5 @@
 # ALVO baseline on Town02: the same PPO hyperparameters, curriculum and budget as
-# configs/drlth_town02.yaml; only the model (and, for MMRL, the single-frame history) differs.
+# configs/drlth_town02_paper.yaml; only the model (and, for MMRL, the single-frame history) differs.
 # Run: drlth train configs/baselines/alvo_town02.yaml --out runs/alvo
 # (plain "drlth train" once drlth.models imports drlth.models.baselines).
 seed: 0

@@ -1,4 +1,4 @@
-# RGL on Town02 with the env-step budget of configs/drlth_town02.yaml and the PPO baselines
+# RGL on Town02 with the env-step budget of configs/drlth_town02_paper.yaml and the PPO baselines
 # (2M control steps of value learning, summed over the 8 envs), after an imitation warm start
 # on 4000 control steps of DWA demonstrations; stage 1 of the curriculum only (the RGL trainer
 # has no curriculum stage switch).

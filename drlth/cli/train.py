@@ -1,4 +1,6 @@
-"""``drlth train CONFIG [--resume RUN] [--out DIR] [--max-minutes M]``: train with PPO."""
+"""``drlth train CONFIG [--resume RUN] [--out DIR] [--max-minutes M]``: train with PPO, or
+run the whole one-command recipe when CONFIG has a ``recipe:`` section (:mod:`drlth.rl.recipe`:
+teacher demonstrations, behaviour cloning, DAgger, PPO stage 1, PPO stage 2)."""
 
 from __future__ import annotations
 
@@ -12,7 +14,11 @@ from drlth.errors import ConfigError
 
 def register(sub) -> None:
     """Add the ``train`` sub-command."""
-    p = sub.add_parser("train", help="train a policy with PPO (curriculum, checkpoints, logs)")
+    p = sub.add_parser(
+        "train",
+        help="train a policy with PPO (curriculum, checkpoints, logs); a config with a recipe "
+        "section runs demonstrations, BC, DAgger and PPO in one command",
+    )
     p.add_argument("config", help="YAML TrainConfig (unknown keys are errors)")
     p.add_argument("--resume", metavar="RUN", help="continue the run in directory RUN")
     p.add_argument("--out", metavar="DIR", help="run directory (default runs/<config>-<time>)")
@@ -27,13 +33,17 @@ def register(sub) -> None:
         help="YAML mapping of scenario fields overriding every stage's (env_kwargs.scenario)",
     )
     p.add_argument(
-        "--max-updates", type=int, default=None, help="stop after this many updates (for tests)"
+        "--max-updates",
+        type=int,
+        default=None,
+        help="stop after this many updates (for tests; a recipe: per PPO phase)",
     )
     p.add_argument(
         "--max-minutes",
         type=float,
         default=None,
-        help="stop (with a checkpoint) after the update that passes this wall time",
+        help="stop (with a checkpoint) after the update that passes this wall time; a recipe: "
+        "its whole wall-time budget, split over the phases (recipe.max_minutes)",
     )
     p.set_defaults(func=run)
 
@@ -86,6 +96,15 @@ def run(args) -> int:
 
     cfg = load_dataclass(TrainConfig, read_yaml(args.config))
     cfg = with_town_and_scenario(cfg, args.town, args.scenario)
+    recipe_run = args.resume is not None and (Path(args.resume) / "recipe.json").is_file()
+    if args.resume and recipe_run != (cfg.recipe is not None):
+        raise ConfigError(
+            f"run {args.resume} is {'a recipe' if recipe_run else 'a PPO-only'} run but "
+            f"{args.config} {'has no' if recipe_run else 'has a'} recipe section; resume with "
+            "the run's own config"
+        )
+    if cfg.recipe is not None:
+        return run_recipe(args, cfg)
     from drlth.rl.trainer import Trainer  # torch: after the cheap checks
 
     if args.resume:
@@ -99,4 +118,27 @@ def run(args) -> int:
     finally:
         trainer.close()
     print(f"run: {trainer.run_dir} ({trainer.global_step} env steps, {trainer.updates} updates)")
+    return 0
+
+
+def run_recipe(args, cfg) -> int:
+    """``drlth train`` of a config with a ``recipe`` section."""
+    from drlth.rl.recipe import Recipe
+
+    kw = {"max_minutes": args.max_minutes, "max_updates": args.max_updates}
+    if args.resume:
+        recipe = Recipe.resume(args.resume, cfg=cfg, **kw)
+    else:
+        out = args.out or f"runs/{Path(args.config).stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+        recipe = Recipe.create(cfg, out, **kw)
+    try:
+        summary = recipe.run()
+    finally:
+        recipe.close()
+    best, final = summary["best"], summary["final"]
+    fsr = final.get("sr")
+    print(
+        f"run: {recipe.run_dir} (best/: {best['phase']}, validation SR {best['sr']:.3f}; "
+        f"final/: {final['phase']}, validation SR {'-' if fsr is None else f'{fsr:.3f}'})"
+    )
     return 0

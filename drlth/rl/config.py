@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from drlth.errors import ConfigError
+from drlth.rl.recipe_config import RecipeConfig
 
 
 @dataclass(frozen=True)
@@ -226,6 +227,10 @@ class TrainConfig:
     after a start from ``init_weights`` and after each curriculum promotion (*decision*,
     issue 13: a cloned critic predicts unnormalised returns, and a new stage has new
     returns, so the first policy updates would follow a wrong critic's advantages). 0: off."""
+    recipe: RecipeConfig | None = None
+    """The one-command recipe (teacher demonstrations, behaviour cloning, DAgger, PPO stage 1,
+    PPO stage 2; :mod:`drlth.rl.recipe`, docs/TRAINING.md). Null (default): ``drlth train``
+    runs PPO alone on this config, as before the recipe existed."""
 
     def __post_init__(self) -> None:
         if self.num_envs < 1 or self.total_timesteps < 1 or self.history < 1:
@@ -254,3 +259,54 @@ class TrainConfig:
                 f"num_envs * ppo.n_steps ({batch}) must be a multiple of "
                 f"ppo.minibatch_size ({self.ppo.minibatch_size})"
             )
+        if self.recipe is not None:
+            r, L = self.recipe, self.ppo.chunk_len
+            for key, steps in (("demos.steps", (r.demos.steps,)), ("dagger.steps", r.dagger.steps)):
+                if any(s % L for s in steps):
+                    raise ConfigError(
+                        f"recipe.{key} ({', '.join(map(str, steps))}) must be multiples of "
+                        f"ppo.chunk_len ({L}): the fit uses the PPO update's chunk minibatches"
+                    )
+            if r.dagger.enabled and not r.bc.enabled:
+                raise ConfigError(
+                    "recipe.dagger needs recipe.bc: its first student is the cloned model"
+                )
+            if self.recipe.ppo_stage2.enabled and len(self.curriculum.stages) < 2:
+                raise ConfigError(
+                    "recipe.ppo_stage2 needs a second curriculum stage (curriculum.stages); "
+                    "set recipe.ppo_stage2.enabled: false for a one-stage curriculum"
+                )
+            for name in ("ppo_stage1", "ppo_stage2"):
+                if self.recipe.phase(name).enabled:
+                    phase_train_config(self, name)  # a bad override is an error now
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` merged in: mappings key by key, anything else replaced."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def phase_train_config(cfg: TrainConfig, name: str, init_weights: str | None = None) -> TrainConfig:
+    """The TrainConfig of the recipe's PPO phase ``name`` (``ppo_stage1`` / ``ppo_stage2``):
+    the run's config without ``recipe``, the phase's ``overrides`` merged in,
+    ``total_timesteps`` its ``timesteps``, ``init_weights`` the given model and, for stage 2,
+    ``curriculum.start_stage: 1`` (:class:`~drlth.rl.recipe_config.PPOPhase`).
+
+    :raises ConfigError: naming ``recipe.<name>.overrides.<key>`` for a bad override.
+    """
+    from drlth.config import load_dataclass, to_dict
+
+    phase = cfg.recipe.phase(name)
+    data = _merge(to_dict(cfg), phase.overrides)
+    data.update(recipe=None, total_timesteps=phase.timesteps, init_weights=init_weights)
+    data["curriculum"] = dict(data["curriculum"], start_stage=1 if name == "ppo_stage2" else 0)
+    where = f"recipe.{name}.overrides"
+    try:
+        return load_dataclass(TrainConfig, data, where)
+    except ConfigError as exc:
+        if where in str(exc):
+            raise
+        raise ConfigError(f"{where}: {exc}") from None

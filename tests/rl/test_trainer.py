@@ -107,7 +107,7 @@ def test_paper_config_files_load_strictly():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[2] / "configs"
-    paper = load_dataclass(TrainConfig, read_yaml(root / "drlth_town02.yaml"))
+    paper = load_dataclass(TrainConfig, read_yaml(root / "drlth_town02_paper.yaml"))
     p = paper.ppo
     assert (p.learning_rate, p.gamma, p.gae_lambda, p.minibatch_size) == (1e-4, 0.99, 0.95, 256)
     assert (p.ent_coef, p.clip_range) == (0.01, 0.1)
