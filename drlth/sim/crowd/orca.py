@@ -528,11 +528,14 @@ def _obstacle_neighbors(
             continue
         ex = bx - ax
         ey = by - ay
-        dist_sq_line = agent_left * agent_left / (ex * ex + ey * ey)
+        len_sq = ex * ex + ey * ey
+        # an edge whose float32 length squared is 0 (a kd-tree split within ~1e-19 m of a
+        # vertex) is a point, not a line: skip it (RVO2 would divide 0 by 0 here)
+        dist_sq_line = agent_left * agent_left / len_sq if len_sq > _ZERO else range_sq
         if dist_sq_line < range_sq:
             if agent_left < _ZERO:
                 # RVO2 Agent::insertObstacleNeighbor.
-                r = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
+                r = ((px - ax) * ex + (py - ay) * ey) / len_sq
                 if r < _ZERO:
                     qx = px - ax
                     qy = py - ay
