@@ -45,11 +45,8 @@ ENV_IDS: dict[str, dict[str, Any]] = {}
 _TASK_ID = re.compile(r"^DRLTH/(?P<town>.+)-Task(?P<task>[0-9]+)(?P<crowded>Crowded)?-v0$")
 
 
-def _register(env_id: str, scenario) -> None:
-    base = {"scenario": to_dict(scenario)}
-    ENV_IDS[env_id] = base
-    if env_id in gym.registry:
-        return
+def _gym_register(env_id: str, base: dict[str, Any]) -> None:
+    """The gymnasium spec of ``env_id`` with the base configuration ``base``."""
     gym.register(
         id=env_id,
         entry_point="drlth.envs.env:DRLTHEnv",
@@ -57,6 +54,14 @@ def _register(env_id: str, scenario) -> None:
         kwargs={"config": base},
         disable_env_checker=True,
     )
+
+
+def _register(env_id: str, scenario) -> None:
+    base = {"scenario": to_dict(scenario)}
+    ENV_IDS[env_id] = base
+    if env_id in gym.registry:
+        return
+    _gym_register(env_id, base)
 
 
 def register_all() -> None:
@@ -78,13 +83,7 @@ def _register_lazy(env_id: str, base: dict[str, Any]) -> None:
         if spec.kwargs.get("config") == base:
             return
         del gym.registry[env_id]  # the map changed since (re-imported, other map directory)
-    gym.register(
-        id=env_id,
-        entry_point="drlth.envs.env:DRLTHEnv",
-        vector_entry_point="drlth.envs.vector:DRLTHVectorEnv",
-        kwargs={"config": base},
-        disable_env_checker=True,
-    )
+    _gym_register(env_id, base)
 
 
 def base_config(env_id: str) -> dict[str, Any]:

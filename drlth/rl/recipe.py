@@ -646,6 +646,16 @@ def phase_ppo(rc: Recipe, name: str) -> dict[str, Any]:
         ups = [v["update"] or 0 for v in rc.manifest["validations"] if v["phase"] == name]
         return max(ups, default=0)
 
+    def select_now() -> None:
+        rc.select(
+            name,
+            trainer.model,
+            update=trainer.updates,
+            global_step=trainer.global_step,
+            value_scale=scale(),
+            per_env=last["per_env"],
+        )
+
     def callback(row: dict[str, Any]) -> bool:
         finite = math.isfinite(row["val_sr"]) and same_validation
         last["per_env"] = {stage_env: row["val_sr"]} if finite else None
@@ -653,14 +663,7 @@ def phase_ppo(rc: Recipe, name: str) -> dict[str, Any]:
             return True  # promoted: the phase ends (its last validation follows)
         # every validation the curriculum runs counts (it is free); else every_updates
         if finite or trainer.updates - last_selected() >= sel.every_updates:
-            rc.select(
-                name,
-                trainer.model,
-                update=trainer.updates,
-                global_step=trainer.global_step,
-                value_scale=scale(),
-                per_env=last["per_env"],
-            )
+            select_now()
         return False
 
     try:
@@ -674,14 +677,7 @@ def phase_ppo(rc: Recipe, name: str) -> dict[str, Any]:
             )
         rel = rc.save_model(trainer.model, f"{name}/model", scale())
         if not rc.validated(name, None, trainer.updates):
-            rc.select(
-                name,
-                trainer.model,
-                update=trainer.updates,
-                global_step=trainer.global_step,
-                value_scale=scale(),
-                per_env=last["per_env"],
-            )
+            select_now()
         summary = {
             "updates": trainer.updates,
             "global_step": trainer.global_step,

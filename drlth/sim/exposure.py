@@ -32,10 +32,9 @@ CORRIDOR_MARGIN_M = 0.5
 NEAR_ROUTE_M = 6.0
 
 
-def _pose_at(route, s: float) -> tuple[float, float, float]:
+def _pose_at(route, cum: np.ndarray, s: float) -> tuple[float, float, float]:
+    """Pose at arc length ``s`` of the route (``cum``: arc length of its points)."""
     pts = route.points
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
     s = min(max(s, 0.0), float(cum[-1]))
     x = float(np.interp(s, cum, pts[:, 0]))
     y = float(np.interp(s, cum, pts[:, 1]))
@@ -87,8 +86,9 @@ def measure_exposure(
         inside_prev = np.zeros(scenario.pedestrians, bool)
         n_steps = int(math.ceil(route.length / (speed * cfg.control_dt)))
         route_pts = np.asarray(route.points, np.float64)
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route_pts, axis=0), axis=1))])
         for k in range(n_steps + 1):
-            x, y, yaw = _pose_at(route, k * speed * cfg.control_dt)
+            x, y, yaw = _pose_at(route, cum, k * speed * cfg.control_dt)
             world.robot_pose[0] = (x, y, yaw)
             world.robot_v[0] = speed
             world.robot_w[0] = 0.0
