@@ -46,10 +46,11 @@ log:
   progress_bar: true
 recipe:
   max_minutes: 90               # split by time_share; unused time passes to later phases
-  demos:                        # 98,304 samples at ~1,340 steps/s: ~1.5 min
+  demos:                        # 98,304 samples at ~1,000 steps/s: ~2 min
     steps: 12288
     noise_std: [0.2, 0.2]
-    time_share: 0.02
+    env_ids: [DRLTH/Town02-Stage1-v0, DRLTH/Town02-Stage2-v0]   # decision: 4 envs each
+    time_share: 0.04
   bc:                           # 4 x 98,304 sample-epochs at ~440 samples/s: ~15 min
     epochs: 4
     learning_rate: 5.0e-4
@@ -61,6 +62,7 @@ recipe:
     epochs: 2
     learning_rate: 2.0e-4
     noise_std: [0.05, 0.05]
+    env_ids: [DRLTH/Town02-Stage1-v0, DRLTH/Town02-Stage2-v0]
     time_share: 0.33
   ppo_stage1:                   # ends at the promotion (>= 50k steps) or 150k steps / ~13 min
     timesteps: 150000
@@ -73,5 +75,6 @@ recipe:
         imitation_coef: 0.5     # decision: kickstarting towards the teacher, fading ...
         imitation_decay: 0.97   # ... to 1 % of its start after ~150 updates (~150k steps)
   selection:
-    episodes: 20                # validation seeds 990,000-990,019, Task 1
-    every_updates: 40           # plus every curriculum validation (same seeds, free)
+    episodes: 20                # validation seeds 990,000-990,019 on each env id
+    env_ids: [DRLTH/Town02-Stage1-v0, DRLTH/Town02-Stage2-v0]   # decision: SR averaged
+    every_updates: 60           # about 1.5 min a validation of both tasks

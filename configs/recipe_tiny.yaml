@@ -33,9 +33,9 @@ log:
   tensorboard: false
   progress_bar: true            # the tests check that each phase names its bar
 recipe:
-  demos: {steps: 64}
+  demos: {steps: 64, env_ids: [DRLTH/Town02-Stage1-v0, DRLTH/Town02-Stage2-v0]}  # 1 env each
   bc: {epochs: 1}
-  dagger: {rounds: 1, steps: [32], epochs: 1}
+  dagger: {rounds: 1, steps: [32], epochs: 1, env_ids: [DRLTH/Town02-Stage2-v0]}
   ppo_stage1: {timesteps: 192}
   ppo_stage2:
     timesteps: 128

@@ -57,6 +57,7 @@ from drlth.rl.alloc import keep_freed_memory
 from drlth.rl.bc import BatchedStudent, collect_demos, fit_bc, load_demos, save_demos
 from drlth.rl.config import TrainConfig, phase_train_config
 from drlth.rl.logger import RECIPE_COLUMNS, RunLogger
+from drlth.rl.mixed import MixedVecEnv
 from drlth.rl.ppo import value_parameters
 from drlth.rl.trainer import (
     TRAIN_SEED_LIMIT,
@@ -278,6 +279,22 @@ class Recipe:
             env_id, num_envs, seed, history=1, **dict(self.cfg.env_kwargs)
         )
 
+    def make_phase_env(self, env_ids: tuple[str, ...] | None, num_envs: int, seed: int):
+        """The env of a demonstration or DAgger phase: ``env_ids`` (null: the first curriculum
+        stage) with the ``num_envs`` envs split evenly, earlier ids taking the remainder;
+        env ``j`` of the whole is seeded ``seed + j`` (:class:`MixedVecEnv`)."""
+        ids = tuple(env_ids) if env_ids else (self.cfg.curriculum.stages[0],)
+        if len(ids) == 1:
+            return self.make_env(ids[0], num_envs, seed)
+        if num_envs < len(ids):
+            raise ConfigError(
+                f"num_envs {num_envs} is fewer than the {len(ids)} env ids of a recipe phase"
+            )
+        sizes = [num_envs // len(ids) + (i < num_envs % len(ids)) for i in range(len(ids))]
+        offsets = np.cumsum([0, *sizes[:-1]])
+        parts = [self.make_env(i, n, seed + int(o)) for i, n, o in zip(ids, sizes, offsets)]
+        return MixedVecEnv(parts)
+
     def seed(self, offset: int) -> int:
         """A training reset seed (``cfg.seed + offset``), below the validation range."""
         return int((self.cfg.seed + offset) % (TRAIN_SEED_LIMIT - self.cfg.num_envs))
@@ -487,7 +504,7 @@ def phase_demos(rc: Recipe, name: str = "demos") -> dict[str, Any]:
     """Phase 1: teacher demonstrations with DART noise on the first curriculum stage."""
     c, ph = rc.cfg, rc.rcfg.demos
     seed = rc.seed(0)
-    env = rc.make_env(c.curriculum.stages[0], c.num_envs, seed)
+    env = rc.make_phase_env(ph.env_ids, c.num_envs, seed)
     try:
         teacher = rc.factories["teacher_factory"](env)
         with rc.bar(name, ph.steps * c.num_envs, "step") as bar:
@@ -559,7 +576,7 @@ def phase_dagger(rc: Recipe, name: str = "dagger") -> dict[str, Any]:
     start = done[-1]["model"] if done else rc.previous_model(name)
     model = load_model(rc.path(start)).to(rc.device)
     deadline = rc.deadline(name)
-    env = rc.make_env(c.curriculum.stages[0], c.num_envs, rc.seed(10_000))
+    env = rc.make_phase_env(ph.env_ids, c.num_envs, rc.seed(10_000))
     try:
         teacher = rc.factories["teacher_factory"](env)
         for r in range(len(done) + 1, ph.rounds + 1):

@@ -49,6 +49,13 @@ def _noise(where: str, value: tuple[float, float]) -> None:
         raise ConfigError(f"{where} must be two finite numbers >= 0, got {list(value)}")
 
 
+def _env_ids(where: str, value) -> None:
+    if value is None:
+        return
+    if not value or not all(isinstance(v, str) and v for v in value):
+        raise ConfigError(f"{where} must be null or a non-empty list of env ids, got {value!r}")
+
+
 @dataclass(frozen=True)
 class DemosPhase:
     """Phase 1: the privileged teacher (:mod:`drlth.rl.teacher`) drives the first curriculum
@@ -60,6 +67,10 @@ class DemosPhase:
     """Control steps per env (``num_envs`` envs): 12,288 x 8 = 98,304 samples, as shipped."""
     noise_std: tuple[float, float] = (0.2, 0.2)
     """DART noise std on (v, w) of the executed action."""
+    env_ids: tuple[str, ...] | None = None
+    """Env ids driven, the ``num_envs`` envs split evenly over them in this order (null:
+    the first curriculum stage only). *Decision*: ``configs/drlth_town02.yaml`` drives
+    Task 1 and Task 2, so that the student sees crowds before PPO's stage 2."""
     time_share: float = 0.15
     """Share of the recipe's wall-time budget (module docstring)."""
 
@@ -67,6 +78,7 @@ class DemosPhase:
         if self.steps < 1:
             raise ConfigError(f"recipe.demos.steps must be >= 1, got {self.steps}")
         _noise("recipe.demos.noise_std", self.noise_std)
+        _env_ids("recipe.demos.env_ids", self.env_ids)
         _share("recipe.demos", self.time_share)
 
 
@@ -114,6 +126,10 @@ class DaggerPhase:
     """Adam learning rate of each round's fit (a fresh Adam per round)."""
     noise_std: tuple[float, float] = (0.05, 0.05)
     """Noise std on (v, w) of the student's executed action."""
+    env_ids: tuple[str, ...] | None = None
+    """Env ids driven, the ``num_envs`` envs split evenly over them in this order (null:
+    the first curriculum stage only). *Decision*: ``configs/drlth_town02.yaml`` drives
+    Task 1 and Task 2, so that the student sees crowds before PPO's stage 2."""
     time_share: float = 0.3
     """Share of the recipe's wall-time budget."""
 
@@ -128,6 +144,7 @@ class DaggerPhase:
         if not self.learning_rate > 0:
             raise ConfigError(f"recipe.dagger.learning_rate must be > 0, got {self.learning_rate}")
         _noise("recipe.dagger.noise_std", self.noise_std)
+        _env_ids("recipe.dagger.env_ids", self.env_ids)
         _share("recipe.dagger", self.time_share)
 
     def round_steps(self, r: int) -> int:

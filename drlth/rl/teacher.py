@@ -45,6 +45,14 @@ class TeacherConfig:
     pass_speed: float = 0.4  #: agents slower than this that block the path are passed [m/s]
     pass_m: float = 8.0  #: ... when closer than this [m]
     return_steps: int = 60  #: control steps on the shifted path before returning to it
+    subgoal_cap_m: float | None = 0.0
+    """The pursuit point runs at most this far [m] along the route past the env's current
+    subgoal (None: no cap, the first teacher). *Decision*: the student sees only the current
+    subgoal, so a teacher that starts a turn towards a subgoal the student cannot see yet
+    gives the same observation opposite labels (left and right turns average to straight);
+    with the cap it turns once the subgoal has switched (docs/TRAINING.md). Measured on
+    Town02 tuning seeds, 40 episodes: Task 1 40/40 with and without it, Task 2 39/40 with it
+    (38/40 without)."""
 
 
 class PrivilegedTeacher:
@@ -54,6 +62,7 @@ class PrivilegedTeacher:
         self.world = env.core.world
         self.config = config or TeacherConfig()
         self._index = np.zeros(self.world.num_envs, np.int64)
+        self._sub_at: list[np.ndarray | None] = [None] * self.world.num_envs
         self._route_id = [None] * self.world.num_envs
         self._offset = np.zeros(self.world.num_envs)  # lateral shift of the path [m]
         self._clear = np.zeros(self.world.num_envs, np.int64)
@@ -73,6 +82,12 @@ class PrivilegedTeacher:
                 self._route_id[e] = route
                 self._index[e] = 0
                 self._offset[e] = 0.0
+                # polyline index of each subgoal (the points run every ~1 m)
+                d = np.hypot(
+                    route.points[None, :, 0] - route.subgoals[:, None, 0],
+                    route.points[None, :, 1] - route.subgoals[:, None, 1],
+                )
+                self._sub_at[e] = np.argmin(d, axis=1)
             x, y, yaw = (float(c) for c in w.robot_pose[e])
             v_now = float(w.robot_v[e])
             pts = route.points
@@ -83,6 +98,10 @@ class PrivilegedTeacher:
             self._index[e] = i
             step = max(1, int(round(cfg.lookahead_m + cfg.lookahead_gain * max(v_now, 0.0))))
             j = min(len(pts) - 1, i + step)
+            if cfg.subgoal_cap_m is not None:
+                g = min(int(w.subgoal_index[e]), len(route.subgoals) - 1)
+                j = min(j, int(self._sub_at[e][g]) + int(round(cfg.subgoal_cap_m)))
+                j = max(j, min(len(pts) - 1, i + 1))
             ry = route.yaw[j]
             off = self._offset[e]
             dx = pts[j, 0] - np.sin(ry) * off - x

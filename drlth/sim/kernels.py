@@ -563,6 +563,7 @@ def route_progress(
     collision: np.ndarray,  # [E] int8
     goal_reach: float,
     subgoal_reach: float,
+    subgoal_pass: float,
     lane_heading: np.ndarray,  # [Y, X] float32, NaN off the lanes
     ox: float,
     oy: float,
@@ -576,8 +577,10 @@ def route_progress(
     """The route bookkeeping at the end of a control step, per env.
 
     Distance to the current target; success (the last subgoal within ``goal_reach``
-    without a collision); a switch to the next subgoal within ``subgoal_reach``
-    (``subgoal_index`` advanced) and the distance to the new target; and whether the
+    without a collision); a switch to the next subgoal within ``subgoal_reach``, or within
+    ``subgoal_pass`` once the robot has passed it (its offset from the subgoal points along
+    the route's next leg; ``subgoal_pass`` <= ``subgoal_reach`` turns this off), with
+    ``subgoal_index`` advanced, and the distance to the new target; and whether the
     robot heads more than 90 deg away from the lane direction under it (as
     ``World.wrong_way``). The same values as the array code of ``World.step``.
     """
@@ -591,6 +594,10 @@ def route_progress(
         d_target[e] = d
         success[e] = last and d < goal_reach and collision[e] == NO_COLLISION
         sw = (not last) and d < subgoal_reach
+        if (not last) and (not sw) and d < subgoal_pass:
+            lx = subgoals[e, idx + 1, 0] - subgoals[e, idx, 0]
+            ly = subgoals[e, idx + 1, 1] - subgoals[e, idx, 1]
+            sw = (x - subgoals[e, idx, 0]) * lx + (y - subgoals[e, idx, 1]) * ly > 0.0
         switched[e] = sw
         if sw:
             idx += 1

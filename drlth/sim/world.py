@@ -105,6 +105,12 @@ class WorldConfig:
     """No agent spawns closer than this to the robot's start [m]."""
     subgoal_reach_m: float = 2.0
     """A subgoal counts as reached within this distance of the robot centre [m]."""
+    subgoal_pass_m: float = 4.0
+    """A subgoal also counts as reached once the robot has passed it within this distance
+    (beyond the line through it across the route's next leg) [m]; ``subgoal_reach_m`` or
+    less turns this off (the first build's rule). *Decision* (DECISIONS.md, "Subgoals"):
+    without it a subgoal missed by 2.1 m stays the target behind the robot, and the policy
+    must turn back to a point of the route it has already driven past."""
     goal_reach_m: float = 1.5
     """The final goal counts as reached within this distance [m]."""
     time_limit_speed: float = 1.0
@@ -145,6 +151,9 @@ class WorldConfig:
                 raise ConfigError(f"world.{name} must be a range 0 <= low <= high")
         if self.max_spawn_attempts < 1:
             raise ConfigError("world.max_spawn_attempts must be >= 1")
+        for name in ("subgoal_reach_m", "subgoal_pass_m", "goal_reach_m"):
+            if not (getattr(self, name) >= 0 and math.isfinite(getattr(self, name))):
+                raise ConfigError(f"world.{name} must be a finite number >= 0")
         if self.actuator not in ("lag", "ideal"):
             raise ConfigError(f"unknown world.actuator {self.actuator!r}; choose lag or ideal")
         if not (self.actuator_tau_s >= 0 and math.isfinite(self.actuator_tau_s)):
@@ -585,8 +594,8 @@ class World:
         wrong_way = np.empty(E, bool)
         route_progress(
             self.robot_pose, self.subgoals, self.subgoal_index, self.n_subgoals, collision,
-            cfg.goal_reach_m, cfg.subgoal_reach_m, self.lane_heading, self.ox, self.oy,
-            self.res, d_target, switched, d_new, success, wrong_way,
+            cfg.goal_reach_m, cfg.subgoal_reach_m, cfg.subgoal_pass_m, self.lane_heading,
+            self.ox, self.oy, self.res, d_target, switched, d_new, success, wrong_way,
         )  # fmt: skip
         return StepOutcome(
             collision=collision,

@@ -222,6 +222,37 @@ def test_old_configs_have_no_recipe_and_resume_types_must_match(tmp_path, capsys
     assert "PPO-only run" in capsys.readouterr().err
 
 
+def test_phase_env_splits_the_envs_over_its_env_ids(tmp_path):
+    from drlth.rl.mixed import MixedVecEnv
+    from drlth.rl.recipe import Recipe
+
+    data = _tiny()
+    data["log"] = {"tensorboard": False, "progress_bar": False}
+    calls = []
+
+    def env_factory(env_id, n, seed, **kw):
+        calls.append((env_id, n, seed))
+        return trainer_mod.default_env_factory(env_id, n, seed, **kw)
+
+    rc = Recipe.create(
+        load_dataclass(TrainConfig, data), tmp_path / "run", env_factory=env_factory
+    )
+    try:
+        env = rc.make_phase_env(("DRLTH/Town02-Stage1-v0", "DRLTH/Town02-Stage2-v0"), 5, 7)
+        assert isinstance(env, MixedVecEnv) and env.num_envs == 5
+        assert calls == [("DRLTH/Town02-Stage1-v0", 3, 7), ("DRLTH/Town02-Stage2-v0", 2, 10)]
+        obs, _ = env.reset(seed=7)
+        assert obs["fpv"].shape[0] == 5 and [p.num_envs for p in env.parts] == [3, 2]
+        env.close()
+        calls.clear()
+        rc.make_phase_env(None, 2, 3).close()  # null: the first curriculum stage
+        assert calls == [("DRLTH/Town02-Stage1-v0", 2, 3)]
+        with pytest.raises(ConfigError, match="fewer than"):
+            rc.make_phase_env(("a", "b", "c"), 2, 0)
+    finally:
+        rc.close()
+
+
 def test_time_shares_make_cumulative_deadlines(tmp_path):
     from drlth.rl.recipe import Recipe
 

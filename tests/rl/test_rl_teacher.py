@@ -40,6 +40,7 @@ def _fake_env(agents: np.ndarray):
         routes=[route],
         robot_pose=np.array([[0.0, 0.0, 0.0]]),
         robot_v=np.array([1.0]),
+        subgoal_index=np.array([1]),
         agents_robot_frame=lambda k, radius: agents[None],
     )
     return SimpleNamespace(core=SimpleNamespace(world=world))
@@ -71,3 +72,42 @@ def test_teacher_steers_around_a_standing_pedestrian_on_the_path():
     assert t._offset[0] > 1.0  # passes on the left (overtaking side)
     a = t.act()[0]
     assert a[0] > 0.5 and a[1] > 0.05  # drives on, turning left
+
+
+def _turn_env(sign: float):
+    """A route straight along x to (10, 0), then turning left (sign 1) or right (-1); the
+    robot at (7, 0) driving at 2 m/s with subgoal 1 = (10, 0) current."""
+    pts = np.concatenate(
+        [
+            np.stack([np.arange(0.0, 10.0), np.zeros(10)], axis=1),
+            np.stack([np.full(11, 10.0), sign * np.arange(0.0, 11.0)], axis=1),
+        ]
+    )
+    yaw = np.where(np.arange(len(pts)) < 10, 0.0, sign * np.pi / 2)
+    route = Route((0,), pts, yaw, pts[[0, 10, 20]], 20.0)
+    world = SimpleNamespace(
+        num_envs=1,
+        routes=[route],
+        robot_pose=np.array([[7.0, 0.0, 0.0]]),
+        robot_v=np.array([2.0]),
+        subgoal_index=np.array([1]),
+        agents_robot_frame=lambda k, radius: np.zeros((1, 32, 7), np.float32),
+    )
+    return SimpleNamespace(core=SimpleNamespace(world=world))
+
+
+def test_teacher_labels_depend_on_the_route_only_up_to_the_current_subgoal():
+    from drlth.rl.teacher import TeacherConfig
+
+    # Capped (the default): the student sees subgoal 1 straight ahead either way, and the
+    # labels agree (straight on); the uncapped teacher already turns towards the unseen leg.
+    left, right = (PrivilegedTeacher(_turn_env(s)).act()[0] for s in (1.0, -1.0))
+    np.testing.assert_array_equal(left, right)
+    assert left[1] == 0.0 and left[0] > 1.0
+    free = TeacherConfig(subgoal_cap_m=None)
+    left, right = (PrivilegedTeacher(_turn_env(s), free).act()[0] for s in (1.0, -1.0))
+    assert left[1] > 0.1 and right[1] < -0.1
+    # once subgoal 2 is current, the capped teacher turns
+    env = _turn_env(1.0)
+    env.core.world.subgoal_index[0] = 2
+    assert PrivilegedTeacher(env).act()[0][1] > 0.1

@@ -289,14 +289,18 @@ def test_box_cells_kernel_on_cell_boundaries():
     assert outcomes == {True, False}
 
 
-def _route_progress_reference(pose, subgoals, idx, n_sub, collision, goal_reach, sub_reach):
-    """World.step's array code before route_progress (the reference)."""
+def _route_progress_reference(
+    pose, subgoals, idx, n_sub, collision, goal_reach, sub_reach, sub_pass=0.0
+):
+    """World.step's array code before route_progress (the reference), plus the pass rule."""
     E = pose.shape[0]
     target = subgoals[np.arange(E), idx]
     d_target = np.hypot(target[:, 0] - pose[:, 0], target[:, 1] - pose[:, 1])
     last = idx >= n_sub - 1
     success = last & (d_target < goal_reach) & (collision == 0)
-    switched = (~last) & (d_target < sub_reach)
+    nxt = subgoals[np.arange(E), np.minimum(idx + 1, subgoals.shape[1] - 1)]
+    passed = np.einsum("ij,ij->i", pose[:, :2] - target, nxt - target) > 0.0
+    switched = (~last) & ((d_target < sub_reach) | ((d_target < sub_pass) & passed))
     new_idx = np.where(switched, idx + 1, idx)
     new_target = subgoals[np.arange(E), new_idx]
     d_new = np.hypot(new_target[:, 0] - pose[:, 0], new_target[:, 1] - pose[:, 1])
@@ -311,8 +315,9 @@ def test_route_progress_kernel_equals_the_array_code_and_world_wrong_way():
     w = env.core.world
     rng = np.random.default_rng(2)
     E = w.num_envs
-    seen = np.zeros(4, bool)  # a switch, a success, a wrong way, a right way
-    for _ in range(5):
+    seen = np.zeros(5, bool)  # a switch, a success, a wrong way, a right way, a pass
+    for it in range(10):
+        sub_pass = 0.0 if it % 2 else 4.0
         # robots near their targets (switches and successes happen), some off the map
         idx = rng.integers(0, w.n_subgoals)
         idx[::3] = w.n_subgoals[::3] - 1  # at the last subgoal: successes
@@ -323,19 +328,28 @@ def test_route_progress_kernel_equals_the_array_code_and_world_wrong_way():
         w.subgoal_index[:] = idx
         collision = rng.integers(0, 3, E).astype(np.int8)
         ref = _route_progress_reference(
+            w.robot_pose, w.subgoals, idx, w.n_subgoals, collision, 1.5, 2.0, sub_pass
+        )
+        no_pass = _route_progress_reference(
             w.robot_pose, w.subgoals, idx, w.n_subgoals, collision, 1.5, 2.0
         )
         ref_wrong = w.wrong_way()
         out = [np.empty(E), np.empty(E, bool), np.empty(E), np.empty(E, bool), np.empty(E, bool)]
         route_progress(
             w.robot_pose, w.subgoals, w.subgoal_index, w.n_subgoals, collision, 1.5, 2.0,
-            w.lane_heading, w.ox, w.oy, w.res, *out,
+            sub_pass, w.lane_heading, w.ox, w.oy, w.res, *out,
         )  # fmt: skip
         for got, want in zip(out[:4], ref[:4]):
             np.testing.assert_array_equal(got, want)
         np.testing.assert_array_equal(w.subgoal_index, ref[4])
         np.testing.assert_array_equal(out[4], ref_wrong)
-        seen |= [ref[1].any(), ref[3].any(), ref_wrong.any(), not ref_wrong.all()]
+        seen |= [
+            ref[1].any(),
+            ref[3].any(),
+            ref_wrong.any(),
+            not ref_wrong.all(),
+            (ref[1] & ~no_pass[1]).any(),  # switched by the pass rule only
+        ]
     assert seen.all()
 
 
