@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "drlth.cli.train",
     "drlth.cli.eval",
     "drlth.cli.report",
+    "drlth.cli.compare",
     "drlth.cli.bench",
     "drlth.cli.export",
 )

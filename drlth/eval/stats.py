@@ -69,3 +69,28 @@ def bootstrap_mean_ci(
     tail = (1.0 - level) / 2.0
     lo, hi = np.quantile(means, [tail, 1.0 - tail])
     return (float(lo), float(hi))
+
+
+def mcnemar_exact(b: int, c: int) -> float:
+    """Two-sided exact McNemar test of paired successes (the binomial test of the
+    discordant pairs).
+
+    :param b: pairs where the first method succeeded and the second failed.
+    :param c: pairs where the first failed and the second succeeded.
+    :returns: p-value, ``min(1, 2 P[X <= min(b, c)])`` for X ~ Binomial(b + c, 1/2); 1 with
+        no discordant pair.
+    """
+    if b < 0 or c < 0:
+        raise ValueError(f"invalid discordant counts: {b}, {c}")
+    n = b + c
+    if n == 0:
+        return 1.0
+    k = min(b, c)
+    # P[X <= k] exactly, in log space so that n of thousands stays finite
+    logs = [
+        math.lgamma(n + 1) - math.lgamma(i + 1) - math.lgamma(n - i + 1) - n * math.log(2.0)
+        for i in range(k + 1)
+    ]
+    m = max(logs)
+    tail = math.exp(m) * sum(math.exp(v - m) for v in logs)
+    return min(1.0, 2.0 * tail)
