@@ -51,6 +51,10 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Handler of ``drlth eval``."""
+    from drlth.paths import output_dir
+
+    if args.out:
+        output_dir(args.out, "--out folder")
     from drlth.envs.registration import env_scenario
     from drlth.errors import ConfigError
     from drlth.eval.records import json_record

@@ -13,6 +13,9 @@ def _handler(args: argparse.Namespace) -> int:
     from drlth.errors import ConfigError
     from drlth.models import build_model
     from drlth.models.checkpoint import load_model
+    from drlth.paths import output_file
+
+    output_file(args.out, (".onnx",), "--out")
 
     if (args.checkpoint is None) == (args.model is None):
         raise ConfigError("give exactly one of --checkpoint DIR or --model NAME")

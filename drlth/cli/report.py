@@ -16,6 +16,9 @@ def register(sub) -> None:
 def run(args) -> int:
     """Handler of ``drlth report``."""
     from drlth.eval.report import build_report
+    from drlth.paths import output_dir
+
+    output_dir(args.out, "--out folder")
 
     for msg in build_report(args.runs, args.out):
         print(msg, file=sys.stderr if msg.startswith("skipped") else sys.stdout)

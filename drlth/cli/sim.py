@@ -86,6 +86,9 @@ def _info(args) -> int:
 
 
 def _render(args) -> int:
+    from drlth.paths import output_file
+
+    output_file(args.out, (".gif", ".png"), "--out")  # before 300 steps of simulation
     import imageio.v2 as imageio
     import numpy as np
     from tqdm import tqdm

@@ -89,6 +89,16 @@ def with_town_and_scenario(cfg, town: str | None, scenario_file: str | None):
     return cfg
 
 
+def _check_run_dir(out: str) -> None:
+    """A new run folder must be creatable: its parent is made (or a clear error) now."""
+    from drlth.errors import ConfigError
+    from drlth.paths import output_dir
+
+    if Path(out).exists() and not Path(out).is_dir():
+        raise ConfigError(f"--out {out} is a file, not a run folder")
+    output_dir(Path(out).parent, "folder of --out")
+
+
 def run(args) -> int:
     """Handler of ``drlth train``."""
     from drlth.config import load_dataclass, read_yaml
@@ -111,6 +121,7 @@ def run(args) -> int:
         trainer = Trainer.resume(args.resume, cfg=cfg)
     else:
         out = args.out or f"runs/{Path(args.config).stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+        _check_run_dir(out)
         trainer = Trainer.create(cfg, out)
     try:
         max_s = None if args.max_minutes is None else 60.0 * args.max_minutes
@@ -130,6 +141,7 @@ def run_recipe(args, cfg) -> int:
         recipe = Recipe.resume(args.resume, cfg=cfg, **kw)
     else:
         out = args.out or f"runs/{Path(args.config).stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+        _check_run_dir(out)
         recipe = Recipe.create(cfg, out, **kw)
     try:
         summary = recipe.run()
