@@ -615,8 +615,17 @@ def phase_dagger(rc: Recipe, name: str = "dagger") -> dict[str, Any]:
             rc.save_manifest()
     finally:
         env.close()
+    model_out = done[-1]["model"] if done else start
+    if done and ph.hand_on == "best":
+        sr = {
+            v["round"]: v["sr"]
+            for v in rc.manifest["validations"]
+            if v["phase"] == name and v["round"] is not None
+        }
+        best = max(done, key=lambda r: (sr.get(r["round"], -1.0), r["round"]))
+        model_out = best["model"]
     return {
-        "model": done[-1]["model"] if done else start,
+        "model": model_out,
         "summary": {"rounds": len(done), "student": [dict(r) for r in done]},
     }
 

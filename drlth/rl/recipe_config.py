@@ -126,6 +126,11 @@ class DaggerPhase:
     """Adam learning rate of each round's fit (a fresh Adam per round)."""
     noise_std: tuple[float, float] = (0.05, 0.05)
     """Noise std on (v, w) of the student's executed action."""
+    hand_on: str = "best"
+    """The model the phase hands on to PPO: ``best``, the round of the highest validation
+    SR (ties: the later), or ``last``, the last round. *Decision*: the first 90-minute run's
+    round 2 validated at 0.625 after round 1's 0.9 (20 episodes per task), and PPO started
+    from round 2."""
     env_ids: tuple[str, ...] | None = None
     """Env ids driven, the ``num_envs`` envs split evenly over them in this order (null:
     the first curriculum stage only). *Decision*: ``configs/drlth_town02.yaml`` drives
@@ -144,6 +149,8 @@ class DaggerPhase:
         if not self.learning_rate > 0:
             raise ConfigError(f"recipe.dagger.learning_rate must be > 0, got {self.learning_rate}")
         _noise("recipe.dagger.noise_std", self.noise_std)
+        if self.hand_on not in ("best", "last"):
+            raise ConfigError(f"recipe.dagger.hand_on must be best or last, got {self.hand_on!r}")
         _env_ids("recipe.dagger.env_ids", self.env_ids)
         _share("recipe.dagger", self.time_share)
 

@@ -276,3 +276,26 @@ def test_time_shares_make_cumulative_deadlines(tmp_path):
         assert rc.deadline("ppo_stage2") - rc.clock0 == pytest.approx(1200.0)
     finally:
         rc.close()
+
+
+@pytest.mark.parametrize("hand_on,want", [("best", "dagger/round_1/model"), ("last", None)])
+def test_dagger_hands_on_its_best_validated_round(hand_on, want, tmp_path, monkeypatch):
+    dagger = {"rounds": 2, "steps": [32], "epochs": 1, "hand_on": hand_on}
+    data = _tiny(
+        demos={"steps": 32},
+        dagger=dagger,
+        ppo_stage1={"enabled": False},
+        ppo_stage2={"enabled": False},
+    )
+    data["log"] = {"tensorboard": False, "progress_bar": False}
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(data))
+    sr = iter([0.5, 1.0, 0.0])  # BC, round 1, round 2
+    monkeypatch.setattr(
+        recipe_mod.Recipe, "validate_model", lambda self, m: {"DRLTH/Town02-Stage1-v0": next(sr)}
+    )
+    assert main(["train", str(path), "--out", str(tmp_path / "run")]) == 0
+    man = json.loads((tmp_path / "run" / "recipe.json").read_text())
+    assert [v["sr"] for v in man["validations"]] == [0.5, 1.0, 0.0]
+    assert man["records"]["dagger"]["model"] == (want or "dagger/round_2/model")
+    assert man["best"]["round"] == 1
