@@ -308,3 +308,28 @@ def test_bad_inputs_raise_clear_errors():
         OrcaParams(dt=10.0)
     with pytest.raises(ConfigError, match="neighbor_dist"):
         OrcaParams(neighbor_dist=-1.0)
+
+
+def test_obstacle_query_skips_an_edge_of_zero_float32_length():
+    # A k-d tree split within ~1e-19 m of a vertex leaves an edge whose float32 length
+    # squared is 0; RVO2's query divided 0 by it (ZeroDivisionError in physics_step, found
+    # by tools/repro_sim_crash.py). Such an edge is a point: it is skipped, and a real edge
+    # of the same tree is still found.
+    from drlth.sim.crowd.orca import _obstacle_neighbors
+
+    f32 = np.float32
+    o_pt = np.array([[[1.0, 0.0], [1.0, 1e-24], [2.0, 1.0], [2.0, -1.0]]], f32)
+    assert (o_pt[0, 1, 1] - o_pt[0, 0, 1]) ** 2 == 0.0  # underflows in float32
+    o_next = np.array([[1, 0, 3, 2]], np.int64)
+    t_edge = np.array([[0, 2]], np.int64)  # node 0: the degenerate edge; node 1: x = 2
+    t_left = np.array([[1, -1]], np.int64)
+    t_right = np.array([[1, -1]], np.int64)
+    nb = np.zeros(8, np.int64)
+    nb_d = np.zeros(8, f32)
+    stack = np.zeros((16, 2), np.int64)
+    n = _obstacle_neighbors(
+        0, f32(1.5), f32(0.0), f32(4.0), o_pt, o_next, t_edge, t_left, t_right, 2, nb, nb_d,
+        stack,
+    )  # fmt: skip
+    assert n == 1 and nb[0] == 2
+    assert nb_d[0] == pytest.approx(0.25)
