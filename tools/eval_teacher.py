@@ -45,8 +45,17 @@ def main(argv=None) -> int:
                 out[e] = (str(fi.get("outcome", "")), str(fi.get("collision", "")))
     c = collections.Counter(o[0] + (":" + o[1] if o[1] else "") for o in out)
     sr = sum(o[0] == "success" for o in out) / E
-    print(json.dumps({"env": a.env, "episodes": E, "sr": sr, "outcomes": dict(c),
-                      "failed_seeds": [base + i for i, o in enumerate(out) if o[0] != "success"]}))
+    print(
+        json.dumps(
+            {
+                "env": a.env,
+                "episodes": E,
+                "sr": sr,
+                "outcomes": dict(c),
+                "failed_seeds": [base + i for i, o in enumerate(out) if o[0] != "success"],
+            }
+        )
+    )
     return 0
 
 

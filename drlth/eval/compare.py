@@ -27,10 +27,12 @@ def _episodes(run: str | Path) -> list[dict]:
 
 def paired_cells(rows_a: list[dict], rows_b: list[dict]) -> list[dict]:
     """One record per cell present in both runs (module docstring), in A's cell order."""
+
     def index(rows):
         out: dict[tuple, dict[int, bool]] = {}
         for r in rows:
-            out.setdefault(tuple(r.get(k) for k in PAIR_KEYS), {})[int(r["seed"])] = r["outcome"] == "success"
+            cell = out.setdefault(tuple(r.get(k) for k in PAIR_KEYS), {})
+            cell[int(r["seed"])] = r["outcome"] == "success"
         return out
 
     ia, ib = index(rows_a), index(rows_b)

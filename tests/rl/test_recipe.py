@@ -234,9 +234,7 @@ def test_phase_env_splits_the_envs_over_its_env_ids(tmp_path):
         calls.append((env_id, n, seed))
         return trainer_mod.default_env_factory(env_id, n, seed, **kw)
 
-    rc = Recipe.create(
-        load_dataclass(TrainConfig, data), tmp_path / "run", env_factory=env_factory
-    )
+    rc = Recipe.create(load_dataclass(TrainConfig, data), tmp_path / "run", env_factory=env_factory)
     try:
         env = rc.make_phase_env(("DRLTH/Town02-Stage1-v0", "DRLTH/Town02-Stage2-v0"), 5, 7)
         assert isinstance(env, MixedVecEnv) and env.num_envs == 5
