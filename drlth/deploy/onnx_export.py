@@ -19,11 +19,10 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch import nn
 
-from drlth.errors import CheckpointError, SensorDataError
+from drlth.deploy.runtime import OnnxActor  # noqa: F401  (re-exported; torch-free)
 from drlth.models.cache import roll_cache
 
 INPUT_NAMES = ("fpv", "bev", "fr_cache", "fl_cache", "velocity", "goal", "reset")
@@ -97,71 +96,3 @@ def export_onnx(model: nn.Module, out: str | Path | None = None, opset: int = 17
     if out is not None:
         Path(out).write_bytes(data)
     return data
-
-
-class OnnxActor:
-    """Incremental acting with an exported model in ONNX Runtime; keeps the frame caches.
-
-    :param model: path to an ``.onnx`` file or its bytes.
-    :param num_envs: E, environments stepped together.
-    :param threads: intra-op threads of ONNX Runtime (1 for a deterministic latency).
-    """
-
-    def __init__(self, model: str | Path | bytes, num_envs: int = 1, threads: int = 1) -> None:
-        import onnxruntime as ort
-
-        opts = ort.SessionOptions()
-        opts.intra_op_num_threads = threads
-        opts.inter_op_num_threads = 1
-        src = model if isinstance(model, bytes) else str(model)
-        if not isinstance(model, bytes) and not Path(model).is_file():
-            raise CheckpointError(f"ONNX model not found: {model}")
-        self.session = ort.InferenceSession(src, opts, providers=["CPUExecutionProvider"])
-        shape = self.session.get_inputs()[INPUT_NAMES.index("fr_cache")].shape
-        self.history, self.dim = int(shape[1]), int(shape[2])
-        self.fr = np.zeros((num_envs, self.history, self.dim), np.float32)
-        self.fl = np.zeros_like(self.fr)
-        self.filled = np.zeros(num_envs, bool)
-
-    def reset(self, env_ids: np.ndarray | list[int] | None = None) -> None:
-        """Empty the windows of ``env_ids`` (all when None)."""
-        if env_ids is None:
-            self.filled[:] = False
-        else:
-            self.filled[np.asarray(env_ids)] = False
-
-    def step(
-        self,
-        fpv: np.ndarray,
-        bev: np.ndarray,
-        velocity: np.ndarray,
-        goal: np.ndarray,
-        reset: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """One acting step. fpv [E, 84, 84], bev [E, 64, 64] uint8; velocity [E, 2]; goal [E, 3].
-
-        :returns: (mean [E, 2], value [E]).
-        :raises SensorDataError: on a wrong shape or a non-finite velocity / goal.
-        """
-        e = self.fr.shape[0]
-        if fpv.shape != (e, 84, 84) or bev.shape != (e, 64, 64):
-            raise SensorDataError(
-                f"expected fpv ({e}, 84, 84) and bev ({e}, 64, 64), got {fpv.shape}, {bev.shape}"
-            )
-        velocity = np.asarray(velocity, np.float32).reshape(e, 2)
-        goal = np.asarray(goal, np.float32).reshape(e, 3)
-        if not (np.isfinite(velocity).all() and np.isfinite(goal).all()):
-            raise SensorDataError("velocity or goal holds NaN or inf")
-        first = ~self.filled if reset is None else (~self.filled | np.asarray(reset, bool))
-        feed = {
-            "fpv": np.ascontiguousarray(fpv, dtype=np.uint8),
-            "bev": np.ascontiguousarray(bev, dtype=np.uint8),
-            "fr_cache": self.fr,
-            "fl_cache": self.fl,
-            "velocity": velocity,
-            "goal": goal,
-            "reset": first,
-        }
-        mean, value, self.fr, self.fl = self.session.run(None, feed)
-        self.filled[:] = True
-        return mean, value

@@ -1,0 +1,100 @@
+"""The safety layer: Nav2 Collision Monitor semantics on base-frame points."""
+
+import math
+
+import numpy as np
+import pytest
+from deploy_helpers import sim_robot
+
+from drlth.deploy.config import Zone
+from drlth.deploy.safety import SafetyLayer, approach_ratio, points_in_polygon, scan_to_points
+
+BOX = ((2.0, 1.0), (2.0, -1.0), (0.0, -1.0), (0.0, 1.0))
+
+
+def layer(*zones, hold=0.5, scale=1.0):
+    from dataclasses import replace
+
+    r = sim_robot(zones=tuple(zones), stop_hold_s=hold)
+    r = replace(r, limits=replace(r.limits, angular_scale=scale))
+    return SafetyLayer(r)
+
+
+def test_points_in_polygon_concave():
+    # an L shape: the notch at (1.5, 1.5) is outside
+    poly = np.array([(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)], float)
+    pts = np.array([(0.5, 0.5), (1.5, 0.5), (0.5, 1.5), (1.5, 1.5), (3, 0.5), (-0.1, 1)])
+    assert points_in_polygon(pts, poly).tolist() == [True, True, True, False, False, False]
+
+
+def test_scan_to_points_drops_no_returns_and_applies_the_extrinsic():
+    class Ext:
+        x, y, yaw = 0.5, 0.0, math.pi / 2
+
+    r = np.array([1.0, 15.0, np.inf, 0.01, 2.0], np.float32)  # beams at 0, 90, 180, 270, 360 deg
+    pts = scan_to_points(r, 0.0, math.pi / 2, 0.05, 15.0, Ext)
+    # beam 0 (1 m ahead of the LiDAR, LiDAR turned left) -> (0.5, 1.0); beam 4 -> (0.5, 2.0)
+    assert np.allclose(pts, [(0.5, 1.0), (0.5, 2.0)], atol=1e-9)
+
+
+def test_stop_needs_min_points():
+    s = layer(Zone("stop", "stop", BOX, min_points=3))
+    s.update_points(0.0, np.array([(1.0, 0.0), (1.5, 0.2), (5.0, 0.0)]))
+    assert s.filter(0.0, 1.0, 0.2).action == "none"  # 2 points inside, 3 needed
+    s.update_points(0.1, np.array([(1.0, 0.0), (1.5, 0.2), (1.9, -0.5)]))
+    r = s.filter(0.1, 1.0, 0.2)
+    assert (r.v, r.w, r.action, r.zone) == (0.0, 0.0, "stop", "stop")
+
+
+def test_slowdown_limit_and_the_most_restrictive_wins():
+    slow = Zone("slow", "slowdown", BOX, min_points=1, slowdown_ratio=0.5)
+    lim = Zone("lim", "limit", BOX, min_points=1, linear_limit=0.3, angular_limit=0.9)
+    s = layer(slow, lim)
+    s.update_points(0.0, np.array([(1.0, 0.0)]))
+    r = s.filter(0.0, 2.0, 0.8)
+    assert (r.v, r.w, r.zone) == (0.3, 0.8, "lim")  # 0.3 < 2.0 * 0.5
+    r = s.filter(0.0, 0.5, 0.8)
+    assert (r.v, r.w, r.zone) == (0.25, 0.4, "slow")  # 0.25 < 0.3
+
+
+def test_approach_scales_to_keep_the_time_before_collision():
+    z = Zone("ap", "approach", (), min_points=2, time_before_collision=1.5, simulation_time_step=0.05)
+    wall = np.array([(3.02, y) for y in np.linspace(-1, 1, 9)])
+    fp = np.array(sim_robot().footprint)
+    # front edge 1.1 m: contact after 1.92 m at 2 m/s (0.96 s), first sampled at t = 1.0 s
+    assert approach_ratio(wall, fp, 2.0, 0.0, z) == pytest.approx(1.0 / 1.5)
+    s = layer(z)
+    s.update_points(0.0, wall)
+    r = s.filter(0.0, 2.0, 0.0)
+    assert r.action == "approach" and r.v == pytest.approx(2.0 / 1.5)
+    # turning away on a tight arc misses the wall within the horizon
+    assert approach_ratio(np.array([(3.02, 0.0), (3.02, 0.1)]), fp, 0.3, 1.0, z) == 1.0
+    # no contact within 1.5 s at 1 m/s (needs 1.92 s)
+    assert approach_ratio(wall, fp, 1.0, 0.0, z) == 1.0
+
+
+def test_fail_closed_nonfinite_and_hold():
+    s = layer(Zone("stop", "stop", BOX, min_points=1), hold=0.5)
+    assert s.filter(0.0, 1.0, 0.0).action == "stale"  # no source yet: a stop, held 0.5 s
+    s.update_points(0.0, np.zeros((0, 2)))
+    assert s.filter(0.1, 1.0, 0.0).action == "hold"
+    s.update_points(0.6, np.zeros((0, 2)))
+    assert s.filter(0.6, 1.0, 0.0).action == "none"
+    assert s.filter(0.95, 1.0, 0.0).action == "stale"  # older than 0.3 s
+    s.update_points(1.0, np.zeros((0, 2)))
+    for bad in (math.nan, math.inf):
+        r = s.filter(1.0, bad, 0.0)
+        assert (r.v, r.w, r.action) == (0.0, 0.0, "nonfinite")
+    # zeros are held for stop_hold_s after the stop, then motion is allowed again
+    s.update_points(1.2, np.zeros((0, 2)))
+    r = s.filter(1.2, 1.0, 0.0)
+    assert (r.v, r.action) == (0.0, "hold")
+    s.update_points(1.51, np.zeros((0, 2)))
+    assert s.filter(1.51, 1.0, 0.0).v == 1.0
+
+
+def test_angular_scale():
+    s = layer(scale=0.5)
+    s.update_points(0.0, np.zeros((0, 2)))
+    r = s.filter(0.0, 1.0, 0.8)
+    assert (r.v, r.w) == (1.0, 0.4)
