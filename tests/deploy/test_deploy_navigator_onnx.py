@@ -1,0 +1,52 @@
+"""The Navigator with the exported shipped policy acts as ``drlth eval``'s policy does."""
+
+from dataclasses import replace
+
+import gymnasium
+import numpy as np
+from deploy_helpers import CHECKPOINT, sim_robot
+
+import drlth.envs  # noqa: F401
+from drlth.deploy.navigator import Navigator, OnnxPolicy
+from drlth.deploy.simlink import env_inputs
+from drlth.deploy.types import State
+
+
+def test_navigator_equals_the_eval_policy_on_the_same_observations(onnx_path):
+    from drlth.rl.policy import load_policy
+
+    env = gymnasium.make("DRLTH/Town02-Task2-v0").unwrapped
+    ref = load_policy(CHECKPOINT)
+    robot = sim_robot(enabled=False)
+    nav = Navigator(robot, OnnxPolicy(onnx_path))
+    obs, _ = env.reset(seed=1_000_003)
+    ref.reset()
+    nav.reset()
+    diffs, acts = [], []
+    for _ in range(40):
+        a_ref = ref.act(obs)
+        t = float(env.core.world.time[0])
+        for m in env_inputs(env.core, 0, t):
+            nav.update(m)
+        cmd = nav.step(t)
+        assert cmd.state is State.OK
+        diffs.append(np.abs(np.array([cmd.v, cmd.w]) - a_ref).max())
+        acts.append(a_ref)
+        obs, _, term, trunc, _ = env.step(a_ref)
+        assert not (term or trunc)
+    assert max(diffs) < 1e-4, max(diffs)
+    # a policy that moves: the robot accelerates from standstill
+    assert np.ptp(np.asarray(acts)[:, 0]) > 0.1
+
+
+def test_navigator_with_a_bad_model_is_a_clear_error(tmp_path):
+    import pytest
+
+    from drlth.errors import CheckpointError, ConfigError
+
+    with pytest.raises(ConfigError, match="policy.onnx"):
+        Navigator(sim_robot())
+    bad = tmp_path / "bad.onnx"
+    bad.write_bytes(b"not a model")
+    with pytest.raises(CheckpointError, match="cannot load"):
+        Navigator(replace(sim_robot(), policy=replace(sim_robot().policy, onnx=str(bad))))
