@@ -23,6 +23,7 @@ COMMAND_MODULES = (
     "drlth.cli.report",
     "drlth.cli.bench",
     "drlth.cli.export",
+    "drlth.cli.deploy",
 )
 
 

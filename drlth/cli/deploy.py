@@ -1,0 +1,91 @@
+"""``drlth deploy safety-suite|replay``: the robot runtime offline."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def _robot(args):
+    from drlth.deploy.config import load_robot
+
+    default = Path(__file__).resolve().parents[2] / "configs" / "robot" / "sim.yaml"
+    return load_robot(args.robot or default)
+
+
+def _suite(args: argparse.Namespace) -> int:
+    from drlth.deploy.suite import SuiteConfig, safety_suite
+
+    cfg = SuiteConfig(scenes=args.scenes, seed=args.seed, town=args.town, horizon_s=args.horizon)
+    result = safety_suite(cfg, _robot(args))
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=1))
+    rows = result.pop("rows")
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for k, v in result.items():
+            print(f"{k:>36}: {v}")
+        print(f"{'rows':>36}: {len(rows)} (--out FILE writes them)")
+    return 0
+
+
+def _onnx_from(args, robot):
+    """The .onnx file: --onnx, else --checkpoint exported to a temporary file, else the
+    YAML's ``policy.onnx``."""
+    from dataclasses import replace
+
+    from drlth.errors import ConfigError
+
+    if args.onnx and args.checkpoint:
+        raise ConfigError("give at most one of --onnx FILE and --checkpoint DIR")
+    path = args.onnx
+    if args.checkpoint:
+        from drlth.deploy.onnx_export import export_onnx
+        from drlth.models.checkpoint import load_model
+
+        import tempfile
+
+        path = str(Path(tempfile.mkdtemp(prefix="drlth-onnx-")) / "policy.onnx")
+        export_onnx(load_model(args.checkpoint).eval(), path)
+    if path:
+        robot = replace(robot, policy=replace(robot.policy, onnx=str(path)))
+    return robot
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from drlth.deploy.bag import replay_bag
+
+    robot = _onnx_from(args, _robot(args))
+    summary = replay_bag(args.bag, robot, args.out, storage=args.storage)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for k, v in summary.items():
+            print(f"{k:>24}: {v}")
+    return 0
+
+
+def register(sub) -> None:
+    """Add the ``deploy`` sub-commands."""
+    p = sub.add_parser("deploy", help="robot runtime offline: safety suite, bag replay")
+    dsub = p.add_subparsers(dest="deploy", metavar="WHAT", required=True)
+    s = dsub.add_parser("safety-suite", help="hazard scenes, unsafe policy, layer on / off")
+    s.add_argument("--scenes", type=int, default=200, help="number of scenes (default 200)")
+    s.add_argument("--seed", type=int, default=0, help="seed of the scene draws")
+    s.add_argument("--town", default="Town02", help="town (default Town02)")
+    s.add_argument("--horizon", type=float, default=8.0, help="seconds per scene (default 8)")
+    s.add_argument("--robot", default=None, help="robot YAML (default configs/robot/sim.yaml)")
+    s.add_argument("--out", default=None, help="write the full result with per-scene rows")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.set_defaults(func=_suite)
+    r = dsub.add_parser("replay", help="run the Navigator over a ROS 2 bag, write its commands")
+    r.add_argument("bag", help="a ROS 2 bag folder (sqlite3 or MCAP storage)")
+    r.add_argument("--robot", default=None, help="robot YAML (default configs/robot/sim.yaml)")
+    r.add_argument("--onnx", default=None, help="exported policy (overrides policy.onnx)")
+    r.add_argument("--checkpoint", default=None, help="checkpoint to export (needs torch)")
+    r.add_argument("--out", required=True, help="output folder: a bag of commands and status")
+    r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="output storage")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.set_defaults(func=_replay)
