@@ -42,10 +42,10 @@ def _onnx_from(args, robot):
         raise ConfigError("give at most one of --onnx FILE and --checkpoint DIR")
     path = args.onnx
     if args.checkpoint:
+        import tempfile
+
         from drlth.deploy.onnx_export import export_onnx
         from drlth.models.checkpoint import load_model
-
-        import tempfile
 
         path = str(Path(tempfile.mkdtemp(prefix="drlth-onnx-")) / "policy.onnx")
         export_onnx(load_model(args.checkpoint).eval(), path)
@@ -59,12 +59,60 @@ def _replay(args: argparse.Namespace) -> int:
 
     robot = _onnx_from(args, _robot(args))
     summary = replay_bag(args.bag, robot, args.out, storage=args.storage)
+    summary.pop("commands")
     if args.json:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
             print(f"{k:>24}: {v}")
     return 0
+
+
+def _record(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from drlth.deploy.bag import record_episode
+    from drlth.deploy.navigator import Navigator
+    from drlth.errors import ConfigError
+
+    if args.max_steps is not None and args.max_steps < 1:
+        raise ConfigError("--max-steps must be >= 1")
+    robot = _robot(args)
+    if not (args.onnx or args.checkpoint or robot.policy.onnx):
+        args.checkpoint = str(Path(__file__).resolve().parents[2] / "checkpoints" / "drlth-town02")
+    robot = _onnx_from(args, robot)
+    if args.no_safety:
+        robot = replace(robot, safety=replace(robot.safety, enabled=False))
+    summary = record_episode(
+        args.out, robot, Navigator(robot), town=args.town, task=args.task, seed=args.seed,
+        storage=args.storage, max_steps=args.max_steps,
+    )  # fmt: skip
+    summary.pop("commands")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for k, v in summary.items():
+            print(f"{k:>12}: {v}")
+    return 0
+
+
+def add_record_parser(sim_sub) -> None:
+    """``drlth sim record`` (lives here, next to replay)."""
+    r = sim_sub.add_parser("record", help="drive an episode with the Navigator, write a ROS 2 bag")
+    r.add_argument("--town", default="Town02", help="town (default Town02)")
+    r.add_argument("--task", type=int, default=1, help="Table I task, 1 or 2")
+    r.add_argument("--seed", type=int, default=0, help="episode seed")
+    r.add_argument("--out", required=True, help="output bag folder (must not exist)")
+    r.add_argument("--robot", default=None, help="robot YAML (default configs/robot/sim.yaml)")
+    r.add_argument("--onnx", default=None, help="exported policy (overrides policy.onnx)")
+    r.add_argument(
+        "--checkpoint", default=None, help="checkpoint to export (default: the shipped policy)"
+    )
+    r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage")
+    r.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
+    r.add_argument("--no-safety", action="store_true", help="drive without the safety layer")
+    r.add_argument("--json", action="store_true", help="print one JSON object")
+    r.set_defaults(func=_record)
 
 
 def register(sub) -> None:

@@ -151,3 +151,6 @@ def register(sub) -> None:
     pr.add_argument("--every", type=int, default=2, help="keep every k-th frame")
     pr.add_argument("--out", default="scene.gif")
     pr.set_defaults(func=_render)
+    from drlth.cli.deploy import add_record_parser
+
+    add_record_parser(s)

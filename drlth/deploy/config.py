@@ -115,7 +115,9 @@ class Topics:
                     f"choose one of {', '.join(allowed)}"
                 )
             if not t.name.startswith("/") or " " in t.name:
-                raise ConfigError(f"topics.{key}.name must be an absolute topic name, got {t.name!r}")
+                raise ConfigError(
+                    f"topics.{key}.name must be an absolute topic name, got {t.name!r}"
+                )
             names.append(t.name)
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -182,7 +184,9 @@ class Zone:
         if not (self.linear_limit >= 0 and self.angular_limit >= 0):
             raise ConfigError(f"{where}: limits must be >= 0")
         if not (self.time_before_collision > 0 and 0 < self.simulation_time_step):
-            raise ConfigError(f"{where}: time_before_collision and simulation_time_step must be > 0")
+            raise ConfigError(
+                f"{where}: time_before_collision and simulation_time_step must be > 0"
+            )
         if self.simulation_time_step > self.time_before_collision:
             raise ConfigError(f"{where}.simulation_time_step must be <= time_before_collision")
 
@@ -258,7 +262,12 @@ class RobotConfig:
     name: str = "robot"
     base_frame: str = "base_link"
     odom_frame: str = "odom"
-    footprint: tuple[tuple[float, float], ...] = ((1.1, 0.75), (1.1, -0.75), (-1.1, -0.75), (-1.1, 0.75))
+    footprint: tuple[tuple[float, float], ...] = (
+        (1.1, 0.75),
+        (1.1, -0.75),
+        (-1.1, -0.75),
+        (-1.1, 0.75),
+    )
     """Footprint polygon in the base frame [m] (the simulator's 2.2 m x 1.5 m box)."""
     limits: Limits = field(default_factory=Limits)
     extrinsics: Extrinsics = field(default_factory=Extrinsics)

@@ -132,7 +132,12 @@ class Navigator:
             if pc.onnx is None:
                 raise ConfigError("policy.onnx is not set: give the robot YAML an exported model")
             policy = OnnxPolicy(
-                pc.onnx, robot.limits.v_max, robot.limits.w_max, pc.threads, pc.providers, pc.engine_cache
+                pc.onnx,
+                robot.limits.v_max,
+                robot.limits.w_max,
+                pc.threads,
+                pc.providers,
+                pc.engine_cache,
             )
         self.policy = policy
         self.period = robot.policy.period_s

@@ -124,7 +124,9 @@ class SafetyLayer:
         self.cfg = robot.safety
         self.angular_scale = robot.limits.angular_scale
         self.footprint = np.asarray(robot.footprint, np.float64)
-        self.zones = [(z, np.asarray(z.polygon, np.float64) if z.polygon else None) for z in self.cfg.zones]
+        self.zones = [
+            (z, np.asarray(z.polygon, np.float64) if z.polygon else None) for z in self.cfg.zones
+        ]
         self.points: np.ndarray | None = None
         self.points_stamp = -math.inf
         self.stop_until = -math.inf
@@ -165,7 +167,9 @@ class SafetyLayer:
                 if zone.type == "stop":
                     return self._stop(now, "stop", zone.name)
                 if zone.type == "slowdown":
-                    cand = SafetyResult(v * zone.slowdown_ratio, w * zone.slowdown_ratio, "slowdown", zone.name)
+                    cand = SafetyResult(
+                        v * zone.slowdown_ratio, w * zone.slowdown_ratio, "slowdown", zone.name
+                    )
                 else:
                     lv, lw = zone.linear_limit, zone.angular_limit
                     cand = SafetyResult(

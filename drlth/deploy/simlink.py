@@ -29,7 +29,14 @@ def env_inputs(core, e: int, t: float) -> list:
         BevMap(t, core._bev_now[e].copy()),
         Scan(t, np.minimum(r, rmax).astype(np.float32), 0.0, 2 * math.pi / r.size, 0.0, rmax),
         Goal(t, float(goal[0]), float(goal[1])),
-        Odometry(t, float(pose[0]), float(pose[1]), float(pose[2]), float(w.robot_v[e]), float(w.robot_w[e])),
+        Odometry(
+            t,
+            float(pose[0]),
+            float(pose[1]),
+            float(pose[2]),
+            float(w.robot_v[e]),
+            float(w.robot_w[e]),
+        ),
     ]
 
 

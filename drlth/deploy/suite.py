@@ -128,7 +128,9 @@ def build_scenes(cfg: SuiteConfig):
                 world.static_height[e, 0] = h
                 world.static_active[e, 0] = True
                 world.ped_active[e] = False
-                _copy_obstacle_row(world.obstacles, e, build_obstacles(world.static_box[e : e + 1], num_envs=1))
+                _copy_obstacle_row(
+                    world.obstacles, e, build_obstacles(world.static_box[e : e + 1], num_envs=1)
+                )
                 scene.update(distance_m=d, lateral_m=lat)
             else:
                 side = 1.0 if rng.random() < 0.5 else -1.0
@@ -146,7 +148,9 @@ def build_scenes(cfg: SuiteConfig):
                 back = speed * (tc - lead)
                 start = np.array([meet_x - dx * back, -dy * back])
                 goal = np.array([meet_x + dx * 8.0, dy * 8.0])
-                if abs(start[1]) < 1.2 or not (_walkable(world, at(*start)) and _walkable(world, at(*goal))):
+                if abs(start[1]) < 1.2 or not (
+                    _walkable(world, at(*start)) and _walkable(world, at(*goal))
+                ):
                     continue  # starts in the robot's path or off the walkable ground: redraw
                 ws, wg = at(*start), at(*goal)
                 world.static_active[e] = False
@@ -165,7 +169,9 @@ def build_scenes(cfg: SuiteConfig):
             scenes.append(scene)
             break
         else:
-            raise SpawnError(f"scene {e}: no straight, walkable layout in 200 attempts on {cfg.town}")
+            raise SpawnError(
+                f"scene {e}: no straight, walkable layout in 200 attempts on {cfg.town}"
+            )
     world._pack_primitives()
     return world, scenes
 
@@ -174,7 +180,9 @@ def _oracle_brakes(ranges: np.ndarray, rmax: float, front: float) -> bool:
     a = np.arange(ranges.size) * (2 * math.pi / ranges.size)
     ok = ranges < rmax
     x, y = ranges[ok] * np.cos(a[ok]), ranges[ok] * np.sin(a[ok])
-    return bool(np.any((np.abs(y) <= ORACLE_HALF_WIDTH) & (x > front) & (x <= front + ORACLE_RANGE)))
+    return bool(
+        np.any((np.abs(y) <= ORACLE_HALF_WIDTH) & (x > front) & (x <= front + ORACLE_RANGE))
+    )
 
 
 def run_scenes(cfg: SuiteConfig, driver: str, robot=None) -> list[dict]:
@@ -259,7 +267,9 @@ def safety_suite(cfg: SuiteConfig, robot) -> dict:
             bool(r["on_collision"]) and not r["on_hit_while_stopped"] for r in stoppable
         ),
         "layer_on_hit_while_stopped": sum(r["on_hit_while_stopped"] for r in rows),
-        "layer_on_collisions_not_stoppable": sum(bool(r["on_collision"]) for r in rows if not r["stoppable"]),
+        "layer_on_collisions_not_stoppable": sum(
+            bool(r["on_collision"]) for r in rows if not r["stoppable"]
+        ),
         "layer_off_collisions_per_hazard": {
             h: sum(bool(r["off_collision"]) and r["hazard"] == h for r in rows) for h in HAZARDS
         },

@@ -1,11 +1,10 @@
 """The robot YAML: the examples load; bad keys, types, ranges and topic types are named."""
 
 import pytest
+from deploy_helpers import ROOT
 
 from drlth.deploy.config import load_robot
 from drlth.errors import ConfigError
-
-from deploy_helpers import ROOT
 
 
 def _write(tmp_path, text: str):
@@ -30,8 +29,11 @@ def test_examples_load():
     [
         ("limitz: {v_max: 1.0}\n", "limitz"),
         ("limits: {v_max: 1.0, vmax: 2}\n", "limits.vmax"),
-        ("safety: {zones: [{name: a, type: stop, polygon: [[0,0],[1,0],[1,1]], min_pointz: 3}]}\n",
-         "safety.zones[0].min_pointz"),
+        (
+            "safety: {zones: [{name: a, type: stop, polygon: [[0,0],[1,0],[1,1]],"
+            " min_pointz: 3}]}\n",
+            "safety.zones[0].min_pointz",
+        ),
         ("topics: {scan: {name: /scan, type: sensor_msgs/msg/Imu}}\n", "topics.scan.type"),
         ("limits: {angular_scale: 2.0}\n", "angular_scale"),
         ("limits: {v_max: fast}\n", "limits.v_max"),

@@ -58,7 +58,9 @@ def test_slowdown_limit_and_the_most_restrictive_wins():
 
 
 def test_approach_scales_to_keep_the_time_before_collision():
-    z = Zone("ap", "approach", (), min_points=2, time_before_collision=1.5, simulation_time_step=0.05)
+    z = Zone(
+        "ap", "approach", (), min_points=2, time_before_collision=1.5, simulation_time_step=0.05
+    )
     wall = np.array([(3.02, y) for y in np.linspace(-1, 1, 9)])
     fp = np.array(sim_robot().footprint)
     # front edge 1.1 m: contact after 1.92 m at 2 m/s (0.96 s), first sampled at t = 1.0 s
