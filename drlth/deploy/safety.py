@@ -28,17 +28,47 @@ import numpy as np
 from drlth.deploy.config import RobotConfig, Zone
 
 
-def points_in_polygon(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """bool [N]: which of ``points`` [N, 2] lie inside ``polygon`` [V, 2] (crossing rule;
-    any simple polygon, convex or not)."""
-    x, y = points[:, 0][:, None], points[:, 1][:, None]  # [N, 1]
-    x0, y0 = polygon[:, 0][None], polygon[:, 1][None]  # [1, V]
-    x1, y1 = np.roll(polygon[:, 0], -1)[None], np.roll(polygon[:, 1], -1)[None]
-    crosses = (y0 > y) != (y1 > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xi = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
-    inside = crosses & (x < xi)
-    return np.count_nonzero(inside, axis=1) % 2 == 1
+class Polygon:
+    """A simple polygon [V, 2] with its edges and bounding box precomputed (it is tested
+    against every scan, so the per-call work is only the crossing test)."""
+
+    def __init__(self, vertices) -> None:
+        v = np.asarray(vertices, np.float64).reshape(-1, 2)
+        self.vertices = v
+        nxt = np.roll(v, -1, axis=0)
+        self.x0, self.y0 = v[:, 0][None], v[:, 1][None]  # [1, V]
+        self.y1 = nxt[:, 1][None]
+        dy = nxt[:, 1] - v[:, 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.slope = np.where(dy != 0, (nxt[:, 0] - v[:, 0]) / dy, 0.0)[None]
+        self.lo, self.hi = v.min(axis=0), v.max(axis=0)
+        self.radius = float(np.hypot(v[:, 0], v[:, 1]).max())
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """bool [N]: which of ``points`` [N, 2] lie inside (crossing rule)."""
+        out = np.zeros(points.shape[0], bool)
+        box = np.flatnonzero(
+            (points[:, 0] >= self.lo[0]) & (points[:, 0] <= self.hi[0])
+            & (points[:, 1] >= self.lo[1]) & (points[:, 1] <= self.hi[1])
+        )  # fmt: skip
+        if box.size == 0:
+            return out
+        x, y = points[box, 0][:, None], points[box, 1][:, None]  # [n, 1]
+        crosses = (self.y0 > y) != (self.y1 > y)
+        xi = self.x0 + (y - self.y0) * self.slope
+        out[box] = np.count_nonzero(crosses & (x < xi), axis=1) % 2 == 1
+        return out
+
+    def count(self, points: np.ndarray) -> int:
+        """How many of ``points`` lie inside."""
+        return int(np.count_nonzero(self.contains(points)))
+
+
+def points_in_polygon(points: np.ndarray, polygon) -> np.ndarray:
+    """bool [N]: which of ``points`` [N, 2] lie inside ``polygon`` ([V, 2] or a
+    :class:`Polygon`; any simple polygon, convex or not)."""
+    poly = polygon if isinstance(polygon, Polygon) else Polygon(polygon)
+    return poly.contains(np.asarray(points, np.float64).reshape(-1, 2))
 
 
 def scan_to_points(
@@ -79,29 +109,35 @@ def _to_base(pts: np.ndarray, ext) -> np.ndarray:
     )
 
 
-def approach_ratio(points: np.ndarray, footprint: np.ndarray, v: float, w: float, zone: Zone):
+def approach_ratio(points: np.ndarray, footprint, v: float, w: float, zone: Zone):
     """Nav2's approach: the first contact time of the footprint moved along (v, w).
+
+    All sampled poses t = 0, dt, ..., time_before_collision are tested at once; only the
+    points the footprint can reach in that time (within |v| t_max of its outline) count.
 
     :returns: the factor t / time_before_collision in [0, 1), or 1.0 when no contact.
     """
     if points.shape[0] < zone.min_points or (v == 0.0 and w == 0.0):
         return 1.0
+    fp = footprint if isinstance(footprint, Polygon) else Polygon(footprint)
     dt, horizon = zone.simulation_time_step, zone.time_before_collision
+    reach = abs(v) * horizon + fp.radius
+    pts = points[np.hypot(points[:, 0], points[:, 1]) <= reach]
+    if pts.shape[0] < zone.min_points:
+        return 1.0
     n = int(math.floor(horizon / dt + 1e-9))
-    for i in range(n + 1):  # Nav2 starts at t = 0: a contact now is ratio 0
-        t = i * dt
-        th = w * t
-        if abs(w) > 1e-9:
-            px, py = v / w * math.sin(th), v / w * (1.0 - math.cos(th))
-        else:
-            px, py = v * t, 0.0
-        # points in the frame of the moved robot
-        c, s = math.cos(th), math.sin(th)
-        dx, dy = points[:, 0] - px, points[:, 1] - py
-        moved = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
-        if np.count_nonzero(points_in_polygon(moved, footprint)) >= zone.min_points:
-            return t / horizon
-    return 1.0
+    ts = dt * np.arange(n + 1)  # [S], from t = 0 (Nav2: a contact now is ratio 0)
+    th = w * ts
+    if abs(w) > 1e-9:
+        px, py = v / w * np.sin(th), v / w * (1.0 - np.cos(th))
+    else:
+        px, py = v * ts, np.zeros_like(ts)
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]  # [S, 1]
+    dx, dy = pts[None, :, 0] - px[:, None], pts[None, :, 1] - py[:, None]  # [S, N]
+    moved = np.stack([c * dx + s * dy, -s * dx + c * dy], axis=-1)  # [S, N, 2] moved robot frame
+    inside = fp.contains(moved.reshape(-1, 2)).reshape(ts.size, -1)
+    hit = np.flatnonzero(np.count_nonzero(inside, axis=1) >= zone.min_points)
+    return float(ts[hit[0]] / horizon) if hit.size else 1.0
 
 
 @dataclass
@@ -123,10 +159,8 @@ class SafetyLayer:
     def __init__(self, robot: RobotConfig) -> None:
         self.cfg = robot.safety
         self.angular_scale = robot.limits.angular_scale
-        self.footprint = np.asarray(robot.footprint, np.float64)
-        self.zones = [
-            (z, np.asarray(z.polygon, np.float64) if z.polygon else None) for z in self.cfg.zones
-        ]
+        self.footprint = Polygon(robot.footprint)
+        self.zones = [(z, Polygon(z.polygon) if z.polygon else None) for z in self.cfg.zones]
         self.points: np.ndarray | None = None
         self.points_stamp = -math.inf
         self.stop_until = -math.inf
@@ -162,7 +196,7 @@ class SafetyLayer:
                 else:
                     continue
             else:
-                if np.count_nonzero(points_in_polygon(pts, poly)) < zone.min_points:
+                if poly.count(pts) < zone.min_points:
                     continue
                 if zone.type == "stop":
                     return self._stop(now, "stop", zone.name)

@@ -100,3 +100,19 @@ def test_angular_scale():
     s.update_points(0.0, np.zeros((0, 2)))
     r = s.filter(0.0, 1.0, 0.8)
     assert (r.v, r.w) == (1.0, 0.4)
+
+
+def test_polygon_test_against_half_planes_on_convex_polygons():
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        n = int(rng.integers(3, 9))
+        ang = np.sort(rng.uniform(0, 2 * np.pi, n))
+        poly = np.stack([np.cos(ang), np.sin(ang)], 1) * rng.uniform(0.5, 3) + rng.normal(0, 1, 2)
+        pts = rng.uniform(-4, 4, (500, 2))
+        # counter-clockwise convex polygon: inside = left of every edge
+        e0, e1 = poly, np.roll(poly, -1, axis=0)
+        cross = (e1[:, 0] - e0[:, 0])[None] * (pts[:, 1:2] - e0[:, 1][None]) - (
+            e1[:, 1] - e0[:, 1]
+        )[None] * (pts[:, 0:1] - e0[:, 0][None])
+        ref = (cross > 0).all(axis=1)
+        assert (points_in_polygon(pts, poly) == ref).all()
