@@ -68,6 +68,34 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _closed_loop(args: argparse.Namespace) -> int:
+    import sys
+
+    from drlth.deploy.simlink import closed_loop
+
+    robot = _robot(args)
+    if not args.checkpoint:
+        args.checkpoint = str(Path(__file__).resolve().parents[2] / "checkpoints" / "drlth-town02")
+    onnx = (
+        args.onnx
+        or _onnx_from(argparse.Namespace(onnx=None, checkpoint=args.checkpoint), robot).policy.onnx
+    )
+
+    def progress(name, seed, outcome):
+        print(f"{name} seed {seed}: {outcome}", file=sys.stderr, flush=True)
+
+    result = closed_loop(
+        robot, onnx, args.checkpoint, town=args.town, task=args.task, episodes=args.episodes,
+        seed_offset=args.seed_offset, progress=progress if not args.json else None,
+    )  # fmt: skip
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for k, v in result.items():
+            print(f"{k:>26}: {v}")
+    return 0
+
+
 def _record(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -128,6 +156,18 @@ def register(sub) -> None:
     s.add_argument("--out", default=None, help="write the full result with per-scene rows")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=_suite)
+    c = dsub.add_parser(
+        "closed-loop", help="SR / AT of the Navigator (layer off, on) against drlth eval"
+    )
+    c.add_argument("--town", default="Town02", help="town (default Town02)")
+    c.add_argument("--task", type=int, default=1, help="Table I task, 1 or 2")
+    c.add_argument("--episodes", type=int, default=10, help="evaluation episodes (seeds)")
+    c.add_argument("--seed-offset", type=int, default=0, help="first evaluation seed offset")
+    c.add_argument("--checkpoint", default=None, help="checkpoint (default: the shipped one)")
+    c.add_argument("--onnx", default=None, help="its export (default: exported now)")
+    c.add_argument("--robot", default=None, help="robot YAML (default configs/robot/sim.yaml)")
+    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.set_defaults(func=_closed_loop)
     r = dsub.add_parser("replay", help="run the Navigator over a ROS 2 bag, write its commands")
     r.add_argument("bag", help="a ROS 2 bag folder (sqlite3 or MCAP storage)")
     r.add_argument("--robot", default=None, help="robot YAML (default configs/robot/sim.yaml)")

@@ -86,3 +86,96 @@ def drive(
         "time_s": float(core.world.time[0]),
         "final_info": info,
     }
+
+
+class NavigatorPolicy:
+    """The Navigator behind the evaluation's policy protocol (``act(obs) -> (v, w)``), so
+    that ``drlth.eval``'s own episode loop, seeds and metrics evaluate it.
+
+    Each ``act`` is one control tick ``period`` after the previous one. The observation
+    gives the goal in the robot frame, so the odometry is the robot at the origin of its
+    own frame and the goal the point (d cos b, d sin b): the Navigator recovers the same
+    (d, cos b, sin b). ``ranges`` (360 beams) feed the safety layer.
+    """
+
+    name = "navigator"
+
+    def __init__(self, nav, period: float = 0.1, lidar_range: float = 15.0) -> None:
+        self.nav = nav
+        self.period = period
+        self.lidar_range = lidar_range
+        safety = nav.robot.safety.enabled
+        self.obs_keys = ("fpv", "bev", "velocity", "goal") + (("ranges",) if safety else ())
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        self.nav.reset()
+        self.k = 0
+        self.states: dict[str, int] = {}
+
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        t = self.k * self.period
+        self.k += 1
+        fpv = np.asarray(obs["fpv"]).reshape(-1, 84, 84)[-1]
+        bev = np.asarray(obs["bev"]).reshape(-1, 64, 64)[-1]
+        v, w = (float(x) for x in np.asarray(obs["velocity"], np.float64))
+        d, c, s = (float(x) for x in np.asarray(obs["goal"], np.float64))
+        msgs = [
+            FpvMask(t, fpv),
+            BevMap(t, bev),
+            Odometry(t, 0.0, 0.0, 0.0, v, w),
+            Goal(t, d * c, d * s),
+        ]
+        if "ranges" in obs:
+            r = np.asarray(obs["ranges"], np.float32)
+            msgs.append(Scan(t, r, 0.0, 2 * math.pi / r.size, 0.0, self.lidar_range))
+        for m in msgs:
+            self.nav.update(m)
+        cmd = self.nav.step(t)
+        self.states[cmd.state.value] = self.states.get(cmd.state.value, 0) + 1
+        return np.array([max(cmd.v, 0.0), cmd.w], np.float32)
+
+
+def closed_loop(
+    robot, onnx, checkpoint, town: str = "Town02", task: int = 1, episodes: int = 10,
+    seed_offset: int = 0, progress=None,
+) -> dict:  # fmt: skip
+    """SR and AT of ``drlth eval``'s policy (``checkpoint``, torch) and of the Navigator
+    (``onnx``) with the safety layer off and on, on the same evaluation seeds, through
+    ``drlth.eval``'s episode loop and metrics (single process).
+
+    :returns: one summary per method (``episodes``, ``sr``, ``at_s``, ``collision``,
+        ``timeout``...) and ``same_outcome``: the share of seeds where the Navigator
+        without the layer ends as the eval policy does.
+    """
+    from dataclasses import replace
+
+    from drlth.deploy.navigator import Navigator, OnnxPolicy
+    from drlth.eval.metrics import summarize
+    from drlth.eval.runner import EnvSpec, eval_seeds, make_env, run_episode, task_env_id
+    from drlth.rl.policy import load_policy
+
+    seeds = eval_seeds(episodes, seed_offset)
+    spec = EnvSpec(env_id=task_env_id(town, task), town=town, task=task)
+    methods = {"eval": load_policy(checkpoint)}
+    for name, on in (("navigator_off", False), ("navigator_on", True)):
+        r = replace(robot, safety=replace(robot.safety, enabled=on))
+        pol = OnnxPolicy(onnx, r.limits.v_max, r.limits.w_max)
+        methods[name] = NavigatorPolicy(Navigator(r, pol), r.policy.period_s)
+    out: dict = {"town": town, "task": task, "seeds": [seeds[0], seeds[-1]]}
+    outcomes: dict = {}
+    for name, policy in methods.items():
+        env = make_env(spec, tuple(policy.obs_keys))
+        rows = []
+        for s in seeds:
+            m, _, _ = run_episode(env, policy, s)
+            rows.append(dict(m.__dict__))
+            if progress:
+                progress(name, s, rows[-1]["outcome"])
+        outcomes[name] = [r["outcome"] for r in rows]
+        keys = ("episodes", "success", "collision", "timeout", "sr", "sr_lo", "sr_hi", "at_s")
+        summ = summarize(rows, seed=seed_offset)
+        out[name] = {k: summ[k] for k in keys}
+    same = [a == b for a, b in zip(outcomes["eval"], outcomes["navigator_off"])]
+    out["same_outcome_off_vs_eval"] = sum(same) / len(same)
+    return out

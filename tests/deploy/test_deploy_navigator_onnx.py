@@ -50,3 +50,26 @@ def test_navigator_with_a_bad_model_is_a_clear_error(tmp_path):
     bad.write_bytes(b"not a model")
     with pytest.raises(CheckpointError, match="cannot load"):
         Navigator(replace(sim_robot(), policy=replace(sim_robot().policy, onnx=str(bad))))
+
+
+def test_navigator_policy_in_the_eval_loop_equals_the_eval_policy(onnx_path):
+    from drlth.deploy.simlink import NavigatorPolicy
+    from drlth.rl.policy import load_policy
+
+    env = gymnasium.make("DRLTH/Town02-Task1-v0", extra_obs=("ranges",)).unwrapped
+    ref = load_policy(CHECKPOINT)
+    nav_off = NavigatorPolicy(Navigator(sim_robot(enabled=False), OnnxPolicy(onnx_path)))
+    nav_on = NavigatorPolicy(Navigator(sim_robot(), OnnxPolicy(onnx_path)))
+    assert "ranges" in nav_on.obs_keys and "ranges" not in nav_off.obs_keys
+    obs, _ = env.reset(seed=1_000_002)
+    for p in (ref, nav_off, nav_on):
+        p.reset()
+    for _ in range(30):
+        a = ref.act(obs)
+        b = nav_off.act(obs)
+        c = nav_on.act(obs)
+        assert np.abs(a - b).max() < 1e-4
+        assert c[0] <= b[0] + 1e-6  # the layer only ever slows down
+        obs, _, term, trunc, _ = env.step(a)
+        assert not (term or trunc)
+    assert nav_off.states == {"ok": 30}
