@@ -138,12 +138,13 @@ class NavigatorPolicy:
 
 def closed_loop(
     robot, onnx, checkpoint, town: str = "Town02", task: int = 1, episodes: int = 10,
-    seed_offset: int = 0, progress=None,
+    seed_offset: int = 0, progress=None, scenario: dict | None = None,
 ) -> dict:  # fmt: skip
     """SR and AT of ``drlth eval``'s policy (``checkpoint``, torch) and of the Navigator
     (``onnx``) with the safety layer off and on, on the same evaluation seeds, through
     ``drlth.eval``'s episode loop and metrics (single process).
 
+    :param scenario: scenario fields overriding the task's (as ``drlth eval --scenario``).
     :returns: one summary per method (``episodes``, ``sr``, ``at_s``, ``collision``,
         ``timeout``...) and ``same_outcome``: the share of seeds where the Navigator
         without the layer ends as the eval policy does.
@@ -156,7 +157,8 @@ def closed_loop(
     from drlth.rl.policy import load_policy
 
     seeds = eval_seeds(episodes, seed_offset)
-    spec = EnvSpec(env_id=task_env_id(town, task), town=town, task=task)
+    kwargs = {"scenario": dict(scenario)} if scenario else {}
+    spec = EnvSpec(env_id=task_env_id(town, task), town=town, task=task, kwargs=kwargs)
     methods = {"eval": load_policy(checkpoint)}
     for name, on in (("navigator_off", False), ("navigator_on", True)):
         r = replace(robot, safety=replace(robot.safety, enabled=on))

@@ -73,3 +73,17 @@ def test_navigator_policy_in_the_eval_loop_equals_the_eval_policy(onnx_path):
         obs, _, term, trunc, _ = env.step(a)
         assert not (term or trunc)
     assert nav_off.states == {"ok": 30}
+
+
+def test_closed_loop_summary_on_a_short_route(onnx_path):
+    from drlth.deploy.simlink import closed_loop
+
+    short = {"route_length_m": 25.0, "route_spread": 0.0, "pedestrians": 0, "cyclists": 0,
+             "vehicles": 0, "parked_cars": 0, "barriers": 0}  # fmt: skip
+    r = closed_loop(sim_robot(), onnx_path, CHECKPOINT, episodes=2, scenario=short)
+    for name in ("eval", "navigator_off", "navigator_on"):
+        assert r[name]["episodes"] == 2
+        assert r[name]["success"] + r[name]["collision"] + r[name]["timeout"] == 2
+    # on an empty 25 m route the shipped policy arrives, with the Navigator as without it
+    assert r["eval"]["success"] == 2 and r["same_outcome_off_vs_eval"] == 1.0
+    assert abs(r["navigator_off"]["at_s"] - r["eval"]["at_s"]) < 0.5
