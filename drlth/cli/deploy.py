@@ -102,9 +102,11 @@ def _record(args: argparse.Namespace) -> int:
     from drlth.deploy.bag import record_episode
     from drlth.deploy.navigator import Navigator
     from drlth.errors import ConfigError
+    from drlth.sim.scenario import task_scenario
 
     if args.max_steps is not None and args.max_steps < 1:
         raise ConfigError("--max-steps must be >= 1")
+    task_scenario(args.town, args.task)  # an unknown town or task first, before any export
     robot = _robot(args)
     if not (args.onnx or args.checkpoint or robot.policy.onnx):
         args.checkpoint = str(Path(__file__).resolve().parents[2] / "checkpoints" / "drlth-town02")

@@ -187,3 +187,18 @@ def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path,
     robot = sim_robot()
     groups, recorded = read_inputs(out, robot)
     assert len(groups) >= counts["/cmd_vel"] and len(recorded) == counts["/cmd_vel"]
+
+
+def test_cli_bad_arguments_are_one_line_errors(tmp_path, capsys):
+    out = str(tmp_path / "r")
+    assert main(["sim", "record", "--task", "3", "--out", out, "--onnx", "x.onnx"]) == 2
+    assert "unknown task 3" in capsys.readouterr().err
+    assert main(["sim", "record", "--out", out, "--onnx", str(tmp_path / "no.onnx")]) == 2
+    assert "ONNX model not found" in capsys.readouterr().err
+    bad = tmp_path / "robot.yaml"
+    bad.write_text(
+        "safety: {zones: [{name: s, type: stop, polygon: [[0, 0], [1, 0], [1, 1]]}], x: 1}\n"
+    )
+    assert main(["deploy", "replay", out, "--robot", str(bad), "--onnx", "x", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert "safety.x" in err and err.count("\n") == 1
