@@ -35,6 +35,8 @@ safety:
   source_timeout_s: 0.3
   stop_hold_s: 1.0
   min_range_m: 0.3          # the VLP-16 sees the robot's own top plate below this
+  min_height_m: 0.1         # cloud points below this (base frame) are ground
+  max_height_m: 1.5         # and above this, overhangs the robot passes under
   zones:
     - {name: stop, type: stop, min_points: 4,
        polygon: [[0.8, 0.45], [0.8, -0.45], [-0.55, -0.45], [-0.55, 0.45]]}

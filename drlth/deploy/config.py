@@ -203,8 +203,15 @@ class SafetyConfig:
     """After a stop, zeros are published for this long (bounded; no chatter)."""
     min_range_m: float = 0.05
     """LiDAR returns closer than this are dropped (the sensor's own body)."""
+    min_height_m: float = 0.05
+    """Point-cloud points lower than this above the ground (base frame z) are dropped: the
+    ground itself (Nav2's ``min_height``). Planar scans have no height."""
+    max_height_m: float = 2.0
+    """Point-cloud points higher than this are dropped (overhangs the robot passes under)."""
 
     def __post_init__(self) -> None:
+        if not self.min_height_m < self.max_height_m:
+            raise ConfigError("safety.min_height_m must be below safety.max_height_m")
         names = [z.name for z in self.zones]
         if len(set(names)) != len(names):
             raise ConfigError(f"safety.zones: duplicate zone names {names}")

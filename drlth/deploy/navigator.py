@@ -185,6 +185,9 @@ class Navigator:
         except ValueError as exc:
             self.watchdog.fault(source, str(exc))
             return False
+        except Exception as exc:  # malformed beyond the checks: a fault, never a crash
+            self.watchdog.fault(source, f"unreadable message ({type(exc).__name__}: {exc})")
+            return False
         self.watchdog.seen(source, msg.stamp)
         return True
 
@@ -218,8 +221,11 @@ class Navigator:
         p = np.asarray(m.points, np.float64)
         if p.ndim != 2 or p.shape[1] != 3:
             raise ValueError(f"point cloud must be [N, 3], got shape {p.shape}")
-        ext = self.robot.extrinsics.lidar
-        self.safety.update_points(m.stamp, cloud_to_points(p, ext, self.robot.safety.min_range_m))
+        sc = self.robot.safety
+        pts = cloud_to_points(
+            p, self.robot.extrinsics.lidar, sc.min_range_m, sc.min_height_m, sc.max_height_m
+        )
+        self.safety.update_points(m.stamp, pts)
 
     def _odom(self, m: Odometry) -> None:
         vals = (m.x, m.y, m.yaw, m.v, m.w)
@@ -276,7 +282,17 @@ class Navigator:
         return self.last
 
     def step(self, now: float) -> Command:
-        """One control tick at time ``now`` [s]: the command to send (never NaN)."""
+        """One control tick at time ``now`` [s]: the command to send (never NaN, never an
+        exception: anything unexpected is zero with ``State.ERROR``)."""
+        if not math.isfinite(now):
+            return self._zero(0.0 if self.last is None else self.last.stamp, State.ERROR,
+                              [f"clock: non-finite time {now}"])  # fmt: skip
+        try:
+            return self._step(float(now))
+        except Exception as exc:
+            return self._zero(now, State.ERROR, [f"internal: {type(exc).__name__}: {exc}"])
+
+    def _step(self, now: float) -> Command:
         gap = self.watchdog.tick(now)
         if gap > self.robot.timeouts.loop_s and math.isfinite(gap):
             # the loop did not run for a while: the history's frames are not one period

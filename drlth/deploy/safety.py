@@ -92,11 +92,24 @@ def scan_to_points(
     return _to_base(pts, extrinsic)
 
 
-def cloud_to_points(points: np.ndarray, extrinsic=None, min_range: float = 0.0) -> np.ndarray:
-    """Finite points [N, 3] of a LiDAR cloud as base-frame points [N, 2] (z dropped)."""
+def cloud_to_points(
+    points: np.ndarray,
+    extrinsic=None,
+    min_range: float = 0.0,
+    min_height: float = -np.inf,
+    max_height: float = np.inf,
+) -> np.ndarray:
+    """Finite points [N, 3] of a LiDAR cloud as base-frame points [N, 2].
+
+    Points whose height above the base (z plus the LiDAR's mounting height; roll and
+    pitch are taken as zero) lies outside [min_height, max_height] are dropped: the ground
+    and overhangs are no obstacles.
+    """
     p = np.asarray(points, np.float64).reshape(-1, 3)
     p = p[np.isfinite(p).all(axis=1)]
     p = p[np.hypot(p[:, 0], p[:, 1]) >= min_range]
+    z = p[:, 2] + (extrinsic.z if extrinsic is not None else 0.0)
+    p = p[(z >= min_height) & (z <= max_height)]
     return _to_base(p[:, :2], extrinsic)
 
 

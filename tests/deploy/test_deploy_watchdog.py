@@ -169,3 +169,35 @@ def test_arrived_gives_zero():
     feed(nav, 0.3, goal=False)
     cmd = nav.step(0.3)
     assert cmd.is_zero and cmd.state is State.ARRIVED
+
+
+def test_point_cloud_drops_the_ground_and_overhangs():
+    from dataclasses import replace
+
+    from drlth.deploy.types import PointCloud
+
+    r = sim_robot()
+    r = replace(r, extrinsics=replace(r.extrinsics, lidar=replace(r.extrinsics.lidar, z=0.75)))
+    nav = Navigator(r, ScriptedPolicy())
+    run_until_ok(nav)
+    feed(nav, 0.3, scan=False)
+    ground = [(1.3, y, -0.75) for y in np.linspace(-0.5, 0.5, 10)]  # z = 0 in the base frame
+    above = [(1.3, y, 2.0) for y in np.linspace(-0.5, 0.5, 10)]  # 2.75 m: over the robot
+    assert nav.update(PointCloud(0.3, np.array(ground + above)))
+    assert nav.step(0.3).state is State.OK
+    feed(nav, 0.4, scan=False)
+    obstacle = [(1.3, y, 0.0) for y in (-0.2, 0.0, 0.2)]  # 0.75 m high, 0.2 m ahead
+    assert nav.update(PointCloud(0.4, np.array(ground + obstacle)))
+    cmd = nav.step(0.4)
+    assert cmd.is_zero and cmd.state is State.STOPPED
+
+
+def test_unreadable_messages_and_a_nan_clock_never_raise():
+    nav, _ = nav_with()
+    run_until_ok(nav)
+    feed(nav, 0.3, odom=False)
+    assert nav.update(Odometry(0.3, None, 0.0, 0.0, 0.5, 0.0)) is False  # TypeError inside
+    cmd = nav.step(0.3)
+    assert cmd.is_zero and any(r.startswith("odom:") for r in cmd.reasons)
+    cmd = nav.step(math.nan)
+    assert cmd.is_zero and cmd.state is State.ERROR and "clock" in cmd.reasons[0]
