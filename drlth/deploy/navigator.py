@@ -285,8 +285,19 @@ class Navigator:
         """One control tick at time ``now`` [s]: the command to send (never NaN, never an
         exception: anything unexpected is zero with ``State.ERROR``)."""
         if not math.isfinite(now):
-            return self._zero(0.0 if self.last is None else self.last.stamp, State.ERROR,
-                              [f"clock: non-finite time {now}"])  # fmt: skip
+            stamp = 0.0 if self.last is None else self.last.stamp
+            return self._zero(stamp, State.ERROR, [f"clock: non-finite time {now}"])
+        if now < self.watchdog.last_tick:
+            # the clock jumped back (a restarted simulation, a looped bag): every stamp held
+            # is from the future now. Start over from the inputs that come next; keep the goal.
+            back = self.watchdog.last_tick - now
+            subgoals, index = self.subgoals, self.subgoal_index
+            self.reset()
+            self.subgoals, self.subgoal_index = subgoals, index
+            if len(subgoals):
+                self.watchdog.seen("goal", now)
+            self.watchdog.tick(now)
+            return self._zero(now, State.ERROR, [f"clock: jumped back {back:.3f} s; restarted"])
         try:
             return self._step(float(now))
         except Exception as exc:

@@ -201,3 +201,14 @@ def test_unreadable_messages_and_a_nan_clock_never_raise():
     assert cmd.is_zero and any(r.startswith("odom:") for r in cmd.reasons)
     cmd = nav.step(math.nan)
     assert cmd.is_zero and cmd.state is State.ERROR and "clock" in cmd.reasons[0]
+
+
+def test_clock_jump_back_restarts_without_sticking():
+    nav, pol = nav_with()
+    run_until_ok(nav, t0=100.0)  # ticks at 100.0 .. 100.2
+    cmd = nav.step(5.0)  # a looped bag or a restarted simulation
+    assert cmd.is_zero and "jumped back" in cmd.reasons[0]
+    n = len(pol.calls)
+    feed(nav, 5.1, goal=False)  # older stamps than before the jump are accepted again
+    cmd = nav.step(5.1)
+    assert cmd.state is State.OK and pol.calls[n][0] is True
