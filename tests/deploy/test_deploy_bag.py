@@ -163,12 +163,12 @@ def test_wrong_message_type_on_a_topic(tmp_path):
         read_inputs(path, robot)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path, sig):
+@pytest.mark.parametrize(("sig", "storage"), [(signal.SIGINT, "mcap"), (signal.SIGTERM, "sqlite3")])
+def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path, sig, storage):
     out = tmp_path / "rec"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     cmd = [sys.executable, "-m", "drlth.cli.main", "sim", "record", "--task", "2", "--seed", "9",
-           "--out", str(out), "--onnx", str(onnx_path), "--storage", "mcap"]  # fmt: skip
+           "--out", str(out), "--onnx", str(onnx_path), "--storage", storage]  # fmt: skip
     proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.time() + 120
     while not out.exists() and time.time() < deadline and proc.poll() is None:
