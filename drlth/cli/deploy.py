@@ -96,6 +96,14 @@ def _closed_loop(args: argparse.Namespace) -> int:
     return 0
 
 
+def _foxglove(args: argparse.Namespace) -> int:
+    from drlth.deploy.foxglove import bag_to_foxglove
+
+    counts = bag_to_foxglove(args.bag, args.out, _robot(args))
+    print(json.dumps({"out": args.out, "messages": counts}))
+    return 0
+
+
 def _record(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -170,6 +178,11 @@ def register(sub) -> None:
     c.add_argument("--robot", default=None, help="robot YAML (default configs/robot/sim.yaml)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(func=_closed_loop)
+    f = dsub.add_parser("foxglove", help="a recorded bag as an MCAP of Foxglove schemas")
+    f.add_argument("bag", help="a bag of drlth sim record")
+    f.add_argument("--out", required=True, help="output .mcap file (must not exist)")
+    f.add_argument("--robot", default=None, help="robot YAML (default configs/robot/sim.yaml)")
+    f.set_defaults(func=_foxglove)
     r = dsub.add_parser("replay", help="run the Navigator over a ROS 2 bag, write its commands")
     r.add_argument("bag", help="a ROS 2 bag folder (sqlite3 or MCAP storage)")
     r.add_argument("--robot", default=None, help="robot YAML (default configs/robot/sim.yaml)")
