@@ -26,7 +26,8 @@ def test_deploy_core_is_torch_free():
         "import sys\n"
         "import drlth.deploy.navigator, drlth.deploy.safety, drlth.deploy.watchdog\n"
         "import drlth.deploy.bag, drlth.deploy.convert, drlth.deploy.runtime\n"
-        "import drlth.deploy.simlink, drlth.deploy.suite, drlth.deploy.ros2, drlth.deploy.foxglove\n"
+        "import drlth.deploy.simlink, drlth.deploy.suite, drlth.deploy.ros2\n"
+        "import drlth.deploy.foxglove\n"
         "print('torch' in sys.modules)\n"
     )
     out = subprocess.run(
