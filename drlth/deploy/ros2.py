@@ -5,13 +5,11 @@ only when the node starts; everything else here and the message conversion
 (:mod:`drlth.deploy.convert`) is pure Python and tested with ``rosbags``' message types.
 The node itself cannot run in CI (no ROS there): docs/DEPLOYMENT.md.
 
-Run: ``python3 -m drlth.deploy.ros2 --ros-args -p robot_yaml:=/path/robot.yaml`` (or the
-launch file ``launch/drlth_navigator.launch.py``). Parameters:
-
-* ``robot_yaml`` (string, required): the robot description;
-* ``onnx`` (string, optional): the exported policy, overriding ``policy.onnx``;
-* ``publish_rate_hz`` (double, 20): the ``cmd_vel`` timer; it sends the last command, or
-  zero once that is older than ``timeouts.cmd_s`` (a stalled control loop).
+Run: ``python3 -m drlth.deploy.ros2 --robot /path/robot.yaml [--onnx FILE] --ros-args
+-p publish_rate_hz:=20.0`` (or the launch file ``launch/drlth_navigator.launch.py``).
+``--robot`` and ``--onnx`` are plain arguments, checked before ROS starts; the ROS
+parameter ``publish_rate_hz`` (double, 20) sets the ``cmd_vel`` timer, which sends the
+last command, or zero once that is older than ``timeouts.cmd_s`` (a stalled loop).
 
 The control timer runs at ``policy.period_s``. Topics and types come from the YAML
 (``cmd_vel`` as ``Twist`` or ``TwistStamped``). QoS: the sensor streams (masks, scan)
@@ -151,21 +149,29 @@ def make_node(robot, nav=None):
     return NavigatorNode()
 
 
+def parse_args(argv: list[str]):
+    """(robot YAML, onnx or None, the arguments left for rclpy) of the command line
+    ``--robot FILE [--onnx FILE] [--ros-args ...]`` (``argv`` without the program name)."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python3 -m drlth.deploy.ros2", add_help=True)
+    p.add_argument("--robot", required=True, help="robot YAML")
+    p.add_argument("--onnx", default="", help="exported policy (overrides policy.onnx)")
+    known, rest = p.parse_known_args(argv)
+    return known.robot, (known.onnx or None), rest
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``python3 -m drlth.deploy.ros2 --ros-args -p robot_yaml:=FILE``."""
-    rclpy = import_rclpy()
+    """Entry point of ``python3 -m drlth.deploy.ros2 --robot FILE [--onnx FILE] --ros-args ...``."""
     from drlth.deploy.config import load_robot
 
-    rclpy.init(args=argv if argv is not None else sys.argv)
-    boot = rclpy.create_node("drlth_navigator_params")
-    path = boot.declare_parameter("robot_yaml", "").value
-    onnx = boot.declare_parameter("onnx", "").value
-    boot.destroy_node()
-    if not path:
-        raise DrlthError("parameter robot_yaml is required (-p robot_yaml:=FILE)")
-    robot = load_robot(path)
+    argv = sys.argv if argv is None else argv
+    path, onnx, rest = parse_args(argv[1:])
+    robot = load_robot(path)  # a bad YAML fails before ROS starts
     if onnx:
         robot = replace(robot, policy=replace(robot.policy, onnx=onnx))
+    rclpy = import_rclpy()
+    rclpy.init(args=[argv[0], *rest])
     node = make_node(robot)
     try:
         rclpy.spin(node)

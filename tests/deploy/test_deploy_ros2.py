@@ -122,4 +122,22 @@ def test_launch_file_parses_and_names_the_module():
         isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description"
         for n in tree.body
     )
-    assert '"drlth.deploy.ros2"' in src and "robot_yaml:=" in src
+    assert '"drlth.deploy.ros2"' in src and '"--robot"' in src and '"--ros-args"' in src
+
+
+def test_command_line_of_the_node():
+    from drlth.deploy.ros2 import parse_args
+
+    robot, onnx, rest = parse_args(
+        ["--robot", "r.yaml", "--onnx", "", "--ros-args", "-p", "publish_rate_hz:=10.0"]
+    )
+    assert (robot, onnx, rest) == ("r.yaml", None, ["--ros-args", "-p", "publish_rate_hz:=10.0"])
+    assert parse_args(["--robot", "r.yaml", "--onnx", "m.onnx"])[1] == "m.onnx"
+
+
+def test_node_main_checks_the_yaml_before_ros(tmp_path):
+    from drlth.deploy.ros2 import main
+    from drlth.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="not found"):
+        main(["prog", "--robot", str(tmp_path / "none.yaml")])
