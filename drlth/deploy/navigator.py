@@ -26,7 +26,7 @@ from typing import Protocol
 import numpy as np
 
 from drlth.deploy.config import RobotConfig
-from drlth.deploy.safety import SafetyLayer, cloud_to_points, scan_to_points
+from drlth.deploy.safety import TIME_EPS, SafetyLayer, cloud_to_points, scan_to_points
 from drlth.deploy.types import (
     BevMap,
     CameraImage,
@@ -287,7 +287,7 @@ class Navigator:
         if not math.isfinite(now):
             stamp = 0.0 if self.last is None else self.last.stamp
             return self._zero(stamp, State.ERROR, [f"clock: non-finite time {now}"])
-        if now < self.watchdog.last_tick:
+        if now < self.watchdog.last_tick - TIME_EPS:
             # the clock jumped back (a restarted simulation, a looped bag): every stamp held
             # is from the future now. Start over from the inputs that come next; keep the goal.
             back = self.watchdog.last_tick - now
@@ -305,7 +305,7 @@ class Navigator:
 
     def _step(self, now: float) -> Command:
         gap = self.watchdog.tick(now)
-        if gap > self.robot.timeouts.loop_s and math.isfinite(gap):
+        if gap > self.robot.timeouts.loop_s + TIME_EPS and math.isfinite(gap):
             # the loop did not run for a while: the history's frames are not one period
             # apart any more; this tick is an error, the next valid one restarts the history
             return self._zero(now, State.ERROR, [f"loop: stalled ({gap:.3f} s between ticks)"])
@@ -353,6 +353,6 @@ class Navigator:
         if last is None:
             return Command(now, 0.0, 0.0, State.ERROR, ("loop: no command yet",))
         age = now - last.stamp
-        if age > self.robot.timeouts.cmd_s:
+        if age > self.robot.timeouts.cmd_s + TIME_EPS:
             return Command(now, 0.0, 0.0, State.ERROR, (f"loop: last command {age:.3f} s old",))
         return last

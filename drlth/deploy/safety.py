@@ -27,6 +27,10 @@ import numpy as np
 
 from drlth.deploy.config import RobotConfig, Zone
 
+#: Tolerance of every time comparison [s]: clocks that count 0.1 s steps in floating point
+#: and clocks in integer nanoseconds must take the same decisions (replay == live run).
+TIME_EPS = 1e-6
+
 
 class Polygon:
     """A simple polygon [V, 2] with its edges and bounding box precomputed (it is tested
@@ -197,7 +201,7 @@ class SafetyLayer:
             return SafetyResult(v, w * self.angular_scale, "none")
         if not (math.isfinite(v) and math.isfinite(w)):
             return self._stop(now, "nonfinite")
-        if self.points is None or now - self.points_stamp > self.cfg.source_timeout_s:
+        if self.points is None or now - self.points_stamp > self.cfg.source_timeout_s + TIME_EPS:
             return self._stop(now, "stale")
         pts = self.points
         best = SafetyResult(v, w, "none")
@@ -226,6 +230,6 @@ class SafetyLayer:
                 best = cand
         if best.v == 0.0 and best.w == 0.0 and best.action == "approach":
             return self._stop(now, "approach", best.zone)
-        if now < self.stop_until:
+        if now < self.stop_until - TIME_EPS:
             return SafetyResult(0.0, 0.0, "hold")
         return SafetyResult(best.v, best.w * self.angular_scale, best.action, best.zone)

@@ -63,7 +63,8 @@ def drive(
     outcome, collision = "", ""
     steps = 0
     while True:
-        t = float(core.world.time[0])
+        # the clock at nanosecond resolution, as a ROS clock (and a bag) has it
+        t = round(float(core.world.time[0]) * 1e9) * 1e-9
         inputs = env_inputs(core, 0, t)
         for m in inputs:
             nav.update(m)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 from drlth.deploy.config import Timeouts
+from drlth.deploy.safety import TIME_EPS
 
 
 class Watchdog:
@@ -64,6 +65,6 @@ class Watchdog:
                     reasons.append(f"{source}: no data yet")
                 continue
             age = now - self.stamps[source]
-            if age > self.timeout(source):
+            if age > self.timeout(source) + TIME_EPS:
                 reasons.append(f"{source}: stale ({age:.3f} s > {self.timeout(source):.3f} s)")
         return reasons

@@ -116,3 +116,29 @@ def test_polygon_test_against_half_planes_on_convex_polygons():
         )[None] * (pts[:, 0:1] - e0[:, 0][None])
         ref = (cross > 0).all(axis=1)
         assert (points_in_polygon(pts, poly) == ref).all()
+
+
+def test_decisions_do_not_depend_on_float_noise_of_the_clock():
+    # a clock summing 0.1 s steps in floating point and one in integer nanoseconds
+    # (a replayed bag) must end the stop hold on the same tick
+    s_float = layer(Zone("stop", "stop", BOX, min_points=1), hold=0.5)
+    s_ns = layer(Zone("stop", "stop", BOX, min_points=1), hold=0.5)
+    t, results = 0.0, []
+    for k in range(900):
+        t_ns = round(k * 100_000_000) * 1e-9
+        pts = np.array([(1.0, 0.0)]) if k == 883 else np.zeros((0, 2))  # one stop at 88.3 s
+        for lay, now in ((s_float, t), (s_ns, t_ns)):
+            lay.update_points(now, pts)
+        results.append((s_float.filter(t, 1.0, 0.0).action, s_ns.filter(t_ns, 1.0, 0.0).action))
+        t += 0.1
+    assert t != 90.0  # the float clock did drift
+    assert all(a == b for a, b in results)
+    assert [a for a, _ in results[883:890]] == [
+        "stop",
+        "hold",
+        "hold",
+        "hold",
+        "hold",
+        "none",
+        "none",
+    ]
