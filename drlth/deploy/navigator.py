@@ -191,6 +191,11 @@ class Navigator:
         self.watchdog.seen(source, msg.stamp)
         return True
 
+    def fault(self, source: str, reason: str) -> None:
+        """A message of ``source`` (``fpv``, ``bev``, ``scan``, ``odom``, ``goal``) that could
+        not even be converted (e.g. a malformed ROS message): zero until valid data returns."""
+        self.watchdog.fault(source, reason)
+
     def _fpv(self, m: FpvMask) -> None:
         self.fpv = _mask(m.mask, (84, 84), "fpv mask")
 

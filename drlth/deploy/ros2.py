@@ -31,6 +31,10 @@ import numpy as np
 from drlth.deploy import convert
 from drlth.errors import DrlthError
 
+#: The Navigator's source of each input topic (Topics key -> watchdog source).
+SOURCE = {"fpv_mask": "fpv", "bev_map": "bev", "scan": "scan", "odom": "odom",
+          "goal": "goal", "route": "goal"}  # fmt: skip
+
 #: QoS kind of each input topic (see the module docstring).
 QOS_KIND = {
     "fpv_mask": "sensor",
@@ -113,7 +117,7 @@ def make_node(robot, nav=None):
             for key, name, msgtype in input_topics(robot):
                 conv = convert.converter(key, msgtype)
                 self.create_subscription(
-                    ros_message_class(msgtype), name, self._callback(conv), qos[QOS_KIND[key]]
+                    ros_message_class(msgtype), name, self._callback(key, conv), qos[QOS_KIND[key]]
                 )
             tp = robot.topics
             self.cmd_pub = self.create_publisher(
@@ -129,12 +133,15 @@ def make_node(robot, nav=None):
         def _now(self) -> float:
             return self.get_clock().now().nanoseconds * 1e-9
 
-        def _callback(self, conv):
+        def _callback(self, key, conv):
             def cb(msg) -> None:
                 try:
-                    self.nav.update(conv(msg))
-                except DrlthError as exc:  # a malformed message: the watchdog stops
+                    data = conv(msg)
+                except Exception as exc:  # a malformed message: a fault of its source
+                    self.nav.fault(SOURCE[key], f"unreadable message: {exc}")
                     self.get_logger().warning(str(exc), throttle_duration_sec=1.0)
+                    return
+                self.nav.update(data)
 
             return cb
 
