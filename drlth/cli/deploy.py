@@ -155,7 +155,9 @@ def add_record_parser(sim_sub) -> None:
 
 def register(sub) -> None:
     """Add the ``deploy`` sub-commands."""
-    p = sub.add_parser("deploy", help="robot runtime offline: safety suite, closed loop, bag replay, Foxglove")
+    p = sub.add_parser(
+        "deploy", help="robot runtime offline: safety suite, closed loop, bag replay, Foxglove"
+    )
     dsub = p.add_subparsers(dest="deploy", metavar="WHAT", required=True)
     s = dsub.add_parser("safety-suite", help="hazard scenes, unsafe policy, layer on / off")
     s.add_argument("--scenes", type=int, default=200, help="number of scenes (default 200)")
