@@ -153,18 +153,28 @@ def test_alpha_weights_lidar(gen):
     torch.testing.assert_close(f1, f2, atol=1e-3, rtol=1e-4)
 
 
-def test_the_shipped_checkpoint_loads_with_scalar_alphas_and_old_configs_too(tmp_path):
+def test_old_checkpoints_load_with_scalar_alphas_and_the_shipped_one_is_conditioned(tmp_path):
     import json
     from pathlib import Path
 
+    from drlth.models import build_model
     from drlth.models.checkpoint import load_model, save_model
 
-    shipped = Path(__file__).resolve().parents[2] / "checkpoints" / "drlth-town02"
-    raw = json.loads((shipped / "config.json").read_text())
-    assert "alpha_mode" not in raw["model"]  # written before the key existed
-    model = load_model(shipped)
+    # a checkpoint written before ``alpha_mode`` existed (the first shipped policy's format):
+    # a scalar-alpha model saved, then the key removed from its config
+    torch.manual_seed(0)
+    old = build_model({"name": "drlth", "feature_dim": 32, "fusion_hidden": 32,
+                       "latent_dim": 16, "alpha_mode": "scalar"})  # fmt: skip
+    path = save_model(old, tmp_path / "old")
+    raw = json.loads((path / "config.json").read_text())
+    del raw["model"]["alpha_mode"]
+    (path / "config.json").write_text(json.dumps(raw))
+    model = load_model(path)
     assert model.cfg.alpha_mode == "scalar" and model.fusion.alphas.shape == (3,)
     # a new save writes the key, and reloads as written
     again = load_model(save_model(model, tmp_path / "m"))
     assert again.cfg.alpha_mode == "scalar"
     assert json.loads((tmp_path / "m" / "config.json").read_text())["model"]["alpha_mode"]
+    # the shipped policy (the one-command recipe) has input-conditioned alphas
+    shipped = Path(__file__).resolve().parents[2] / "checkpoints" / "drlth-town02"
+    assert load_model(shipped).cfg.alpha_mode == "conditioned"
