@@ -36,7 +36,7 @@ def test_replay_reproduces_the_live_commands(tmp_path, onnx_path, storage):
     assert rep["ticks"] == 50 and rep["compared"] == 50
     err = np.abs(rep["commands"] - live["commands"]).max()
     assert err <= 1e-6 and rep["max_abs_diff"] <= 1e-6
-    assert np.ptp(live["commands"][:, 0]) > 0.1  # the robot did drive
+    assert live["commands"][:, 0].mean() > 0.5  # the robot did drive
     # the written bag holds the commands and a status per tick
     from rosbags.rosbag2 import Reader
 
@@ -170,10 +170,15 @@ def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path,
     cmd = [sys.executable, "-m", "drlth.cli.main", "sim", "record", "--task", "2", "--seed", "9",
            "--out", str(out), "--onnx", str(onnx_path), "--storage", storage]  # fmt: skip
     proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    def written() -> int:  # bytes in the bag's storage files so far
+        return sum(f.stat().st_size for f in out.glob("*") if f.is_file()) if out.exists() else 0
+
     deadline = time.time() + 120
-    while not out.exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.2)
-    time.sleep(2.0)  # some steps get written
+    # signal as soon as some steps are on disk, not after a fixed sleep: how long an
+    # episode lasts depends on the shipped policy
+    while written() < 64 * 1024 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the recording ended before it could be interrupted"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err.decode()[-500:]

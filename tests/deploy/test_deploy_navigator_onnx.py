@@ -35,8 +35,8 @@ def test_navigator_equals_the_eval_policy_on_the_same_observations(onnx_path):
         obs, _, term, trunc, _ = env.step(a_ref)
         assert not (term or trunc)
     assert max(diffs) < 1e-4, max(diffs)
-    # a policy that moves: the robot accelerates from standstill
-    assert np.ptp(np.asarray(acts)[:, 0]) > 0.1
+    # a policy that moves, so the comparison is not one of zeros
+    assert np.asarray(acts)[:, 0].mean() > 0.5
 
 
 def test_navigator_with_a_bad_model_is_a_clear_error(tmp_path):
