@@ -170,6 +170,7 @@ def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path,
     cmd = [sys.executable, "-m", "drlth.cli.main", "sim", "record", "--task", "2", "--seed", "9",
            "--out", str(out), "--onnx", str(onnx_path), "--storage", storage]  # fmt: skip
     proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
     def written() -> int:  # bytes in the bag's storage files so far
         return sum(f.stat().st_size for f in out.glob("*") if f.is_file()) if out.exists() else 0
 
