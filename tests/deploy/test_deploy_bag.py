@@ -171,14 +171,15 @@ def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path,
            "--out", str(out), "--onnx", str(onnx_path), "--storage", storage]  # fmt: skip
     proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
-    def written() -> int:  # bytes in the bag's storage files so far
-        return sum(f.stat().st_size for f in out.glob("*") if f.is_file()) if out.exists() else 0
+    def started() -> bool:  # the writer has opened its storage file
+        return out.exists() and any(f.suffix in (".mcap", ".db3") for f in out.iterdir())
 
     deadline = time.time() + 120
-    # signal as soon as some steps are on disk, not after a fixed sleep: how long an
-    # episode lasts depends on the shipped policy
-    while written() < 64 * 1024 and time.time() < deadline and proc.poll() is None:
+    while not started() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
+    # the episode (724 steps on this seed) takes seconds; MCAP buffers whole chunks, so
+    # the file size says nothing about progress: interrupt half a second in
+    time.sleep(0.5)
     assert proc.poll() is None, "the recording ended before it could be interrupted"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
