@@ -169,7 +169,12 @@ def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path,
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     cmd = [sys.executable, "-m", "drlth.cli.main", "sim", "record", "--task", "2", "--seed", "9",
            "--out", str(out), "--onnx", str(onnx_path), "--storage", storage]  # fmt: skip
-    proc = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # a shell's background job (nohup ... &) inherits SIGINT ignored, and Python keeps it
+    # ignored: restore the default so the child turns SIGINT into KeyboardInterrupt
+    proc = subprocess.Popen(
+        cmd, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
 
     def started() -> bool:  # the writer has opened its storage file
         return out.exists() and any(f.suffix in (".mcap", ".db3") for f in out.iterdir())
