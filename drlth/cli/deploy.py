@@ -7,6 +7,15 @@ import json
 from pathlib import Path
 
 
+def _print(result: dict, as_json: bool, width: int) -> None:
+    """One JSON object, or one ``key: value`` line per item, keys right-aligned."""
+    if as_json:
+        print(json.dumps(result))
+    else:
+        for k, v in result.items():
+            print(f"{k:>{width}}: {v}")
+
+
 def _robot(args):
     from drlth.deploy.config import load_robot
 
@@ -22,11 +31,8 @@ def _suite(args: argparse.Namespace) -> int:
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=1))
     rows = result.pop("rows")
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for k, v in result.items():
-            print(f"{k:>36}: {v}")
+    _print(result, args.json, 36)
+    if not args.json:
         print(f"{'rows':>36}: {len(rows)} (--out FILE writes them)")
     return 0
 
@@ -60,11 +66,7 @@ def _replay(args: argparse.Namespace) -> int:
     robot = _onnx_from(args, _robot(args))
     summary = replay_bag(args.bag, robot, args.out, storage=args.storage)
     summary.pop("commands")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        for k, v in summary.items():
-            print(f"{k:>24}: {v}")
+    _print(summary, args.json, 24)
     return 0
 
 
@@ -88,11 +90,7 @@ def _closed_loop(args: argparse.Namespace) -> int:
         robot, onnx, args.checkpoint, town=args.town, task=args.task, episodes=args.episodes,
         seed_offset=args.seed_offset, progress=progress if not args.json else None,
     )  # fmt: skip
-    if args.json:
-        print(json.dumps(result))
-    else:
-        for k, v in result.items():
-            print(f"{k:>26}: {v}")
+    _print(result, args.json, 26)
     return 0
 
 
@@ -126,11 +124,7 @@ def _record(args: argparse.Namespace) -> int:
         storage=args.storage, max_steps=args.max_steps,
     )  # fmt: skip
     summary.pop("commands")
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        for k, v in summary.items():
-            print(f"{k:>12}: {v}")
+    _print(summary, args.json, 12)
     return 0
 
 
