@@ -73,8 +73,11 @@ recipe:
     overrides:
       ppo:
         imitation_coef: 0.5     # decision: kickstarting towards the teacher, fading ...
-        imitation_decay: 0.97   # ... to 1 % of its start after ~150 updates (~150k steps)
+        imitation_decay: 0.97   # ... by 3 % an update ...
+        imitation_min: 0.1      # ... to a floor it keeps (after ~53 updates); without it
+                                # run v2-s0 drifted off the road (TRAINING.md)
   selection:
-    episodes: 20                # validation seeds 990,000-990,019 on each env id
+    episodes: 30                # validation seeds 990,000-990,029 on each env id; 20
+                                # resolved only +-0.2 in run v2-s0
     env_ids: [DRLTH/Town02-Stage1-v0, DRLTH/Town02-Stage2-v0]   # decision: SR averaged
-    every_updates: 60           # about 1.5 min a validation of both tasks
+    every_updates: 80           # about 2.5 min a validation of both tasks

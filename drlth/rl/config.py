@@ -54,6 +54,11 @@ class PPOConfig:
     0 (default): off. Needs an env whose simulator the teacher can read."""
     imitation_decay: float = 0.95
     """Factor on the imitation weight per update (0.95: 1 % after 90 updates)."""
+    imitation_min: float = 0.0
+    """Floor of the imitation weight: the decay stops here instead of switching the term off
+    (*decision*, issue 13: with the term gone, PPO stage 2 drifted off the road; a floor keeps
+    the teacher as an anchor, as DAPG keeps its demonstration term). 0: the term ends once it
+    falls below 1 % of its start. Must not exceed ``imitation_coef``."""
     normalize_returns: bool = True
     """Divide the learner's rewards by the running std of the discounted return
     (:mod:`drlth.rl.normalize`, SB3's ``VecNormalize(norm_reward=True)``); value targets and
@@ -79,6 +84,11 @@ class PPOConfig:
             raise ConfigError("ppo.gamma must be in (0, 1] and ppo.gae_lambda in [0, 1]")
         if self.imitation_coef < 0 or not 0.0 < self.imitation_decay <= 1.0:
             raise ConfigError("ppo.imitation_coef must be >= 0 and ppo.imitation_decay in (0, 1]")
+        if not 0.0 <= self.imitation_min <= self.imitation_coef:
+            raise ConfigError(
+                f"ppo.imitation_min ({self.imitation_min}) must be in [0, ppo.imitation_coef "
+                f"({self.imitation_coef})]"
+            )
         if self.n_epochs < 1 or self.chunk_len < 1:
             raise ConfigError("ppo.n_epochs and ppo.chunk_len must be >= 1")
 

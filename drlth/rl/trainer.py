@@ -308,9 +308,12 @@ class Trainer:
 
     def imitation_coef(self) -> float:
         """Weight of the imitation term for the next update: ``imitation_coef *
-        imitation_decay ** updates``, 0 once below 1 % of its start (or when off)."""
+        imitation_decay ** updates``, held at ``imitation_min`` when that is set, else 0 once
+        below 1 % of its start (or when off)."""
         p = self.cfg.ppo
         coef = p.imitation_coef * p.imitation_decay**self.updates
+        if p.imitation_min > 0:
+            return max(coef, p.imitation_min)
         return coef if coef >= 0.01 * p.imitation_coef and coef > 0 else 0.0
 
     def _set_env(self, env) -> None:

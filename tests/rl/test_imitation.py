@@ -151,6 +151,49 @@ def test_trainer_decays_the_coefficient_and_stops_labelling(tmp_path):
     assert rows[6]["imitation_loss"] < rows[0]["imitation_loss"]  # it pulled the mean
 
 
+def test_trainer_holds_the_coefficient_at_its_floor(tmp_path):
+    cfg = load_dataclass(
+        TrainConfig,
+        {
+            "num_envs": 2,
+            "total_timesteps": 64 * 8,
+            "ppo": {
+                "n_steps": 32,
+                "chunk_len": 16,
+                "minibatch_size": 32,
+                "n_epochs": 1,
+                "imitation_coef": 2.0,
+                "imitation_decay": 0.5,
+                "imitation_min": 0.3,
+            },
+            "model": {"name": "tiny"},
+            "curriculum": {"min_steps": 10**9},
+            "log": {"progress_bar": False, "tensorboard": False},
+        },
+    )
+    teachers = []
+
+    def factory(env):
+        teachers.append(ConstantTeacher(env))
+        return teachers[-1]
+
+    tr = Trainer.create(
+        cfg,
+        tmp_path / "r",
+        env_factory=fake_env_factory,
+        model_factory=tiny_model_factory,
+        teacher_factory=factory,
+    )
+    rows = [tr.train_update() for _ in range(10)]
+    tr.close()
+    # 2, 1, 0.5, then the floor for good (past the 1 % cut-off that would end the term)
+    assert [r["imitation_coef"] for r in rows] == [2.0, 1.0, 0.5] + [0.3] * 7
+    assert all(np.isfinite(r["imitation_loss"]) for r in rows)
+    assert teachers[0].calls == 10 * 32  # the teacher keeps labelling
+    with pytest.raises(ConfigError, match="imitation_min"):
+        PPOConfig(imitation_coef=0.1, imitation_min=0.2)
+
+
 def test_make_teacher_needs_a_simulator_and_handles_mixed_envs():
     with pytest.raises(TypeError, match="env.core"):
         make_teacher(FakeNavVecEnv(num_envs=1))
