@@ -9,7 +9,8 @@ Typical use::
 This package never imports torch; the ``carla`` backend is optional.
 """
 
-from drlth.maps.convert import CONVERTER_VERSION, ConvertConfig, convert_file, convert_opendrive
+from drlth.maps.assemble import ConvertConfig
+from drlth.maps.convert import CONVERTER_VERSION, convert_file, convert_opendrive
 from drlth.maps.opendrive import parse_opendrive, read_opendrive
 from drlth.maps.registry import (
     PACKAGED_TOWNS,

@@ -18,7 +18,7 @@ from collections import defaultdict
 import numpy as np
 
 from drlth.errors import MapError
-from drlth.maps.convert import LANE_SURFACE, ConvertConfig, _assemble, _GraphLane
+from drlth.maps.assemble import LANE_SURFACE, ConvertConfig, GraphLane, assemble_town
 from drlth.maps.opendrive import OpenDrive
 from drlth.maps.town import Surface
 
@@ -67,7 +67,7 @@ def convert_with_carla(
         starts.setdefault(_key(a), a)
         starts.setdefault(_key(b), b)
     step = config.point_step
-    graph_lanes: list[_GraphLane] = []
+    graph_lanes: list[GraphLane] = []
     side_samples: dict[tuple, list] = defaultdict(list)  # key -> [(s, x, y, yaw, w, type, junc)]
     for key, wp in starts.items():
         path = [wp, *wp.next_until_lane_end(step)]
@@ -75,7 +75,7 @@ def convert_with_carla(
         pose = np.array([_pose(p) for p in path])  # [n, 3]
         widths = np.array([p.lane_width for p in path])
         graph_lanes.append(
-            _GraphLane(
+            GraphLane(
                 str(key[0]), key[1], key[2], bool(wp.is_junction), pose[:, :2], widths, pose[:, 2]
             )
         )
@@ -123,7 +123,7 @@ def convert_with_carla(
     road_index = {rid: i for i, rid in enumerate(od.roads)}
     for gl in graph_lanes:
         road_index.setdefault(gl.road, len(road_index))
-    town, dropped = _assemble(name, graph_lanes, edges, strips, config.resolution, road_index)
+    town, dropped = assemble_town(name, graph_lanes, edges, strips, config.resolution, road_index)
     meta = {
         "backend": "carla",
         "roads": len(od.roads),

@@ -17,72 +17,24 @@ for the gap between the two lane ends.
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from drlth.errors import MapError
+from drlth.maps.assemble import (
+    DIRECTED_TYPES,
+    LANE_SURFACE,
+    ConvertConfig,
+    GraphLane,
+    assemble_town,
+)
 from drlth.maps.geometry import eval_piecewise, eval_plan_view
 from drlth.maps.opendrive import LaneSection, OpenDrive, Road, read_opendrive
-from drlth.maps.raster import rasterize
 from drlth.maps.town import Surface, TownMap
 
 #: Version of the conversion (stored in the metadata; bump when output changes).
 CONVERTER_VERSION = "1.0"
-
-#: Lane types that carry directed vehicle traffic (graph lanes, DRIVING cells).
-DIRECTED_TYPES = frozenset({"driving", "entry", "exit", "onRamp", "offRamp", "connectingRamp"})
-
-#: OpenDRIVE lane type -> Surface code; anything else is VOID.
-LANE_SURFACE: dict[str, Surface] = {
-    **{t: Surface.DRIVING for t in DIRECTED_TYPES},
-    "bidirectional": Surface.DRIVING,  # drivable, but no single travel direction
-    "shoulder": Surface.SHOULDER,
-    "border": Surface.SHOULDER,
-    "curb": Surface.SHOULDER,
-    "stop": Surface.SHOULDER,
-    "restricted": Surface.SHOULDER,
-    "biking": Surface.SHOULDER,
-    "sidewalk": Surface.SIDEWALK,
-    "walking": Surface.SIDEWALK,
-    "parking": Surface.PARKING,
-    "median": Surface.VOID,
-    "none": Surface.VOID,
-}
-
-_POINT_STEP = 0.5  # target lane-centre point spacing [m]
-_MAX_LINK_GAP = 1.0  # lane ends farther apart than this are not linked [m]
-_MARGIN = 2.0  # raster margin around the mapped area [m]
-
-
-@dataclass(frozen=True)
-class ConvertConfig:
-    """Options of the conversion.
-
-    :param resolution: raster cell size [m] (0.25 or finer).
-    :param point_step: target spacing of lane-centre points [m] (<= 1).
-    """
-
-    resolution: float = 0.25
-    point_step: float = _POINT_STEP
-
-    def __post_init__(self) -> None:
-        if not 0.01 <= self.resolution <= 0.25:
-            raise MapError(f"resolution must be in [0.01, 0.25] m, got {self.resolution}")
-        if not 0.05 <= self.point_step <= 1.0:
-            raise MapError(f"point_step must be in [0.05, 1] m, got {self.point_step}")
-
-
-@dataclass
-class _GraphLane:
-    road: str
-    section: int
-    lane_id: int
-    in_junction: bool
-    xy: np.ndarray  # [n, 2] travel order
-    width: np.ndarray  # [n]
-    yaw: np.ndarray  # [n] travel direction [rad]
 
 
 def _section_samples(road: Road, sec: LaneSection, step: float) -> np.ndarray:
@@ -119,13 +71,6 @@ def _lane_width(lane, ds: np.ndarray, inner, length: float | None = None) -> np.
     if lane.borders:
         return np.maximum(eval_piecewise(lane.borders, ds, length, 0.0) - inner, 0.0)
     return np.zeros_like(ds)
-
-
-def _road_key(rid: str, index: int) -> int:
-    try:
-        return int(rid)
-    except ValueError:
-        return -(index + 1)  # non-numeric ids: a stable negative stand-in
 
 
 def _lane_frames(road: Road, sec: LaneSection, s: np.ndarray):
@@ -182,7 +127,7 @@ def _section_strips(road: Road, si: int, step: float, strips: list, lanes: list)
             wt = w
         yaw = np.arctan2(tang[:, 1], tang[:, 0])
         lanes.append(
-            _GraphLane(road.id, si, lane.id, road.in_junction, centre.copy(), wt.copy(), yaw)
+            GraphLane(road.id, si, lane.id, road.in_junction, centre.copy(), wt.copy(), yaw)
         )
 
 
@@ -266,66 +211,6 @@ def _edges(od: OpenDrive, index: dict[tuple[str, int, int], int]) -> set[tuple[i
     return edges
 
 
-def _assemble(
-    name: str,
-    graph_lanes: list[_GraphLane],
-    edges: set[tuple[int, int]],
-    strips: list,
-    resolution: float,
-    road_index: dict[str, int],
-) -> tuple[TownMap, int]:
-    """Build the TownMap arrays; returns the map and the number of dropped edges."""
-    if not graph_lanes:
-        raise MapError(f"map {name!r} has no driving lane")  # nothing to route on
-    xy_list, s_list, yaw_list, w_list, lengths = [], [], [], [], []
-    for gl in graph_lanes:
-        d = np.diff(gl.xy, axis=0)
-        seg = np.hypot(d[:, 0], d[:, 1])
-        s = np.concatenate([[0.0], np.cumsum(seg)])
-        yaw = gl.yaw
-        xy_list.append(gl.xy)
-        s_list.append(s)
-        yaw_list.append(yaw)
-        w_list.append(gl.width)
-        lengths.append(s[-1])
-    counts = np.array([len(x) for x in xy_list])
-    lane_offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-    starts = np.array([gl.xy[0] for gl in graph_lanes])
-    ends = np.array([gl.xy[-1] for gl in graph_lanes])
-    kept = sorted(e for e in edges if np.hypot(*(ends[e[0]] - starts[e[1]])) <= _MAX_LINK_GAP)
-    dropped = len(edges) - len(kept)
-    L = len(graph_lanes)
-    succ_counts = np.bincount(np.array([a for a, _ in kept], dtype=np.int64), minlength=L)
-    succ_offsets = np.concatenate([[0], np.cumsum(succ_counts)]).astype(np.int32)
-    succ = np.array([b for _, b in kept], dtype=np.int32)
-
-    pts = np.concatenate([np.concatenate([lft, rgt]) for lft, rgt, _, _ in strips])
-    lo = np.floor((pts.min(axis=0) - _MARGIN) / resolution) * resolution
-    hi = pts.max(axis=0) + _MARGIN
-    shape_x, shape_y = (np.ceil((hi - lo) / resolution)).astype(int)
-    surface, heading = rasterize(strips, lo, resolution, (int(shape_y), int(shape_x)))
-    town = TownMap(
-        name=name,
-        origin=lo,
-        resolution=resolution,
-        surface=surface,
-        lane_heading=heading,
-        lane_offsets=lane_offsets,
-        lane_xy=np.concatenate(xy_list),
-        lane_s=np.concatenate(s_list),
-        lane_yaw=np.concatenate(yaw_list),
-        lane_width=np.concatenate(w_list),
-        lane_length=np.array(lengths),
-        lane_in_junction=np.array([gl.in_junction for gl in graph_lanes]),
-        lane_road=np.array([_road_key(gl.road, road_index[gl.road]) for gl in graph_lanes]),
-        lane_id=np.array([gl.lane_id for gl in graph_lanes]),
-        lane_section=np.array([gl.section for gl in graph_lanes]),
-        succ_offsets=succ_offsets,
-        succ=succ,
-    )
-    return town, dropped
-
-
 def convert_opendrive(
     od: OpenDrive, name: str, config: ConvertConfig | None = None
 ) -> tuple[TownMap, dict]:
@@ -336,7 +221,7 @@ def convert_opendrive(
     """
     cfg = config or ConvertConfig()
     strips: list = []
-    graph_lanes: list[_GraphLane] = []
+    graph_lanes: list[GraphLane] = []
     for road in od.roads.values():
         for si in range(len(road.sections)):
             _section_strips(road, si, cfg.point_step, strips, graph_lanes)
@@ -345,7 +230,7 @@ def convert_opendrive(
     index = {(gl.road, gl.section, gl.lane_id): i for i, gl in enumerate(graph_lanes)}
     edges = _edges(od, index)
     road_index = {rid: i for i, rid in enumerate(od.roads)}
-    town, dropped = _assemble(name, graph_lanes, edges, strips, cfg.resolution, road_index)
+    town, dropped = assemble_town(name, graph_lanes, edges, strips, cfg.resolution, road_index)
     meta = {
         "backend": "builtin",
         "roads": len(od.roads),

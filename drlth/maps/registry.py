@@ -9,7 +9,8 @@ from functools import lru_cache
 from pathlib import Path
 
 from drlth.errors import MapError
-from drlth.maps.convert import ConvertConfig, convert_file
+from drlth.maps.assemble import ConvertConfig
+from drlth.maps.convert import convert_file
 from drlth.maps.town import TownMap, load_npz
 
 #: Directory of the towns shipped in the package.
