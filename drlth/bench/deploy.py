@@ -77,9 +77,9 @@ def run(args: argparse.Namespace) -> dict:
         model = args.onnx
     else:
         from drlth.deploy.onnx_export import export_onnx
-        from drlth.models.checkpoint import load_model
+        from drlth.policies import load_network
 
-        model = export_onnx(load_model(args.checkpoint).eval())
+        model = export_onnx(load_network(args.checkpoint))
     policy = OnnxPolicy(model, robot.limits.v_max, robot.limits.w_max, threads=args.threads)
     nav = Navigator(robot, policy)
     rng = np.random.default_rng(args.seed)

@@ -51,10 +51,10 @@ def _onnx_from(args, robot):
         import tempfile
 
         from drlth.deploy.onnx_export import export_onnx
-        from drlth.models.checkpoint import load_model
+        from drlth.policies import load_network
 
         path = str(Path(tempfile.mkdtemp(prefix="drlth-onnx-")) / "policy.onnx")
-        export_onnx(load_model(args.checkpoint).eval(), path)
+        export_onnx(load_network(args.checkpoint), path)
     if path:
         robot = replace(robot, policy=replace(robot.policy, onnx=str(path)))
     return robot

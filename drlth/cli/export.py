@@ -12,15 +12,15 @@ def _handler(args: argparse.Namespace) -> int:
     from drlth.deploy.onnx_export import OnnxActor, export_onnx
     from drlth.errors import ConfigError
     from drlth.models import build_model
-    from drlth.models.checkpoint import load_model
     from drlth.paths import output_file
+    from drlth.policies import load_network
 
     output_file(args.out, (".onnx",), "--out")
 
     if (args.checkpoint is None) == (args.model is None):
         raise ConfigError("give exactly one of --checkpoint DIR or --model NAME")
     if args.checkpoint:
-        model = load_model(args.checkpoint)
+        model = load_network(args.checkpoint)
     else:
         torch.manual_seed(args.seed)
         model = build_model(args.model)

@@ -64,7 +64,7 @@ def _info(args) -> int:
         "cross_factor": sc.cross_factor,
     }
     if args.exposure > 0:
-        from drlth.eval.runner import tuning_seeds
+        from drlth.seeds import tuning_seeds
         from drlth.sim.exposure import measure_exposure
 
         # a ghost robot drives the route through the crowd (drlth.sim.exposure), on the

@@ -155,7 +155,7 @@ def closed_loop(
     from drlth.deploy.navigator import Navigator, OnnxPolicy
     from drlth.eval.metrics import summarize
     from drlth.eval.runner import EnvSpec, eval_seeds, make_env, run_episode, task_env_id
-    from drlth.rl.policy import load_policy
+    from drlth.policies import load_policy
 
     seeds = eval_seeds(episodes, seed_offset)
     kwargs = {"scenario": dict(scenario)} if scenario else {}

@@ -4,8 +4,9 @@ A *cell* is (method, town, task) for Table II or (method, density) for Tables
 III/IV. Every policy goes through the same loop (ARCHITECTURE.md "Policies"):
 ``policy.reset(seed)``, then ``policy.act(obs)`` until the episode ends.
 
-Seeds: evaluation episode i of a cell uses ``EVAL_SEED_BASE + seed_offset + i``.
-Training, validation and evaluation seed ranges are disjoint:
+Seeds (:mod:`drlth.seeds`): evaluation episode i of a cell uses
+``EVAL_SEED_BASE + seed_offset + i``. Training, validation and evaluation seed ranges are
+disjoint:
 
 * training: ``[0, EVAL_SEED_BASE - VALIDATION_SEEDS)``;
 * validation: ``[EVAL_SEED_BASE - VALIDATION_SEEDS, EVAL_SEED_BASE)``;
@@ -39,40 +40,18 @@ from drlth.eval.records import (
     write_summary_json,
     write_trajectory_csv,
 )
+from drlth.seeds import (  # noqa: F401  (the protocol's seed ranges, re-exported)
+    EVAL_SEED_BASE,
+    SPLITS,
+    VALIDATION_SEEDS,
+    eval_seeds,
+    tuning_seeds,
+)
 
-#: First evaluation seed; training seeds stay below it.
-EVAL_SEED_BASE = 1_000_000
-#: Size of the validation seed range just below :data:`EVAL_SEED_BASE`.
-VALIDATION_SEEDS = 10_000
 #: Optional observation keys the env adds on request.
 OPTIONAL_OBS_KEYS = ("ranges", "agents")
 #: Safety cap on control steps of one episode (the env's time limit ends it first).
 MAX_STEPS = 100_000
-
-
-def eval_seeds(episodes: int, seed_offset: int = 0) -> list[int]:
-    """Seeds of ``episodes`` evaluation episodes starting at ``seed_offset``."""
-    if episodes < 1:
-        raise ConfigError(f"--episodes must be >= 1, got {episodes}")
-    if seed_offset < 0:
-        raise ConfigError(f"--seed-offset must be >= 0, got {seed_offset}")
-    return [EVAL_SEED_BASE + seed_offset + i for i in range(episodes)]
-
-
-def tuning_seeds(episodes: int, seed_offset: int = 0) -> list[int]:
-    """Seeds of ``episodes`` tuning episodes: the validation range, from its start."""
-    if episodes < 1:
-        raise ConfigError(f"--episodes must be >= 1, got {episodes}")
-    if seed_offset < 0 or seed_offset + episodes > VALIDATION_SEEDS:
-        raise ConfigError(
-            f"tuning seeds must stay in the validation range: offset + episodes <= "
-            f"{VALIDATION_SEEDS}, got {seed_offset} + {episodes}"
-        )
-    base = EVAL_SEED_BASE - VALIDATION_SEEDS
-    return [base + seed_offset + i for i in range(episodes)]
-
-
-SPLITS = {"eval": eval_seeds, "tuning": tuning_seeds}
 
 
 @dataclass(frozen=True)
@@ -107,22 +86,18 @@ def density_env_id(density: float) -> str:
 
 
 def build_policy(spec: PolicySpec):
-    """Build the policy named by ``spec`` (planners from :data:`drlth.planners.PLANNERS`)."""
+    """Build the policy named by ``spec`` through :mod:`drlth.policies` (a planner by name, or
+    a checkpoint by the algorithm that wrote it)."""
     if spec.kind == "planner":
-        from drlth.planners import make_planner
+        from drlth.policies import make_policy
 
-        return make_planner(spec.name, **spec.config)
+        return make_policy(spec.name, **spec.config)
     if spec.kind == "checkpoint":
         path = Path(spec.name)
         if not path.is_dir():
             raise CheckpointError(f"checkpoint directory not found: {path}")
-        try:
-            from drlth.rl.checkpoint import load_policy
-        except ImportError as exc:
-            raise CheckpointError(
-                f"cannot load checkpoint {path}: drlth.rl.checkpoint.load_policy is not "
-                f"available in this install ({exc})"
-            ) from None
+        from drlth.policies import load_policy
+
         return load_policy(path)
     raise ConfigError(f"unknown policy kind {spec.kind!r}; expected 'planner' or 'checkpoint'")
 

@@ -2,9 +2,9 @@
 
 Two layouts are understood (DESIGN.md section 6):
 
-- the PPO trainer's (:mod:`drlth.rl.checkpoint`): ``DIR/state.json`` with the model config at
-  ``config.model`` and ``DIR/model.safetensors``; read through ``drlth.rl.checkpoint`` so the
-  digests are checked. A run directory (with ``latest`` or ``checkpoints/``) resolves to its
+- the PPO trainer's (the format of :mod:`drlth.checkpoint`): ``DIR/state.json`` with the model
+  config at ``config.model`` and ``DIR/model.safetensors``; read through ``drlth.checkpoint``
+  so the digests are checked. A run directory (with ``latest`` or ``checkpoints/``) resolves to its
   newest checkpoint.
 - a network-only one written by :func:`save_model`: ``DIR/config.json`` holding the model
   config under ``"model"`` (or as the whole file) and ``DIR/model.safetensors`` (or the only
@@ -23,6 +23,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from drlth.checkpoint import find_latest, load_checkpoint
 from drlth.config import load_dataclass, to_dict
 from drlth.errors import CheckpointError, ConfigError
 from drlth.models.config import ModelConfig
@@ -102,8 +103,6 @@ def load_model(directory: str | Path, map_location: str = "cpu") -> nn.Module:
 
 def _load_trainer_checkpoint(d: Path) -> nn.Module:
     """A checkpoint (or run directory) written by the PPO trainer."""
-    from drlth.rl.checkpoint import find_latest, load_checkpoint
-
     if not (d / "state.json").is_file():
         d = find_latest(d)
     ckpt = load_checkpoint(d)

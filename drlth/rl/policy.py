@@ -30,7 +30,7 @@ import torch
 from drlth.history import FrameHistory
 from drlth.rl.ppo import ACTION_HIGH, torch_threads
 
-__all__ = ["TrainedPolicy", "export_policy", "load_policy"]
+__all__ = ["TrainedPolicy", "export_policy", "load_trained_policy"]
 
 
 class TrainedPolicy:
@@ -94,8 +94,9 @@ class TrainedPolicy:
         return np.clip(mean, self.low, self.high)
 
 
-def load_policy(path: str | Path, threads: int = 1) -> TrainedPolicy:
-    """The deterministic policy of a checkpoint directory.
+def load_trained_policy(path: str | Path, threads: int = 1) -> TrainedPolicy:
+    """The deterministic policy of a PPO-family checkpoint directory (the ``ppo`` loader of
+    :func:`drlth.policies.load_policy`, which evaluation and deployment call).
 
     Accepts a shipped policy (``config.json`` + ``model.safetensors``, see
     :func:`export_policy`), a trainer checkpoint (``state.json``) or a run

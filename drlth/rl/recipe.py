@@ -363,7 +363,7 @@ class Recipe:
     # ------------------------------------------------------------ selection
     def validation_seeds(self) -> list[int]:
         """Seeds of the selection's validation episodes (990,000 + offset + i)."""
-        from drlth.eval.runner import tuning_seeds
+        from drlth.seeds import tuning_seeds
 
         s = self.rcfg.selection
         return tuning_seeds(s.episodes, s.seed_offset)
@@ -633,7 +633,7 @@ def phase_dagger(rc: Recipe, name: str = "dagger") -> dict[str, Any]:
 def phase_ppo(rc: Recipe, name: str) -> dict[str, Any]:
     """Phases 4 and 5: a PPO run in ``RUN/<name>`` from the previous phase's model, resumed
     exactly when it has a checkpoint; stage 1 ends at the curriculum's promotion."""
-    from drlth.rl.checkpoint import find_latest
+    from drlth.checkpoint import find_latest
 
     run = rc.path(name)
     trainer = None

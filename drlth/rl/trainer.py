@@ -30,10 +30,7 @@ import numpy as np
 import torch
 
 import drlth
-from drlth.config import dump_yaml, load_dataclass, to_dict
-from drlth.errors import CheckpointError, ConfigError
-from drlth.rl.alloc import keep_freed_memory
-from drlth.rl.checkpoint import (
+from drlth.checkpoint import (
     find_latest,
     join_arrays,
     load_checkpoint,
@@ -41,6 +38,9 @@ from drlth.rl.checkpoint import (
     save_checkpoint,
     split_arrays,
 )
+from drlth.config import dump_yaml, load_dataclass, to_dict
+from drlth.errors import CheckpointError, ConfigError
+from drlth.rl.alloc import keep_freed_memory
 from drlth.rl.config import TrainConfig
 from drlth.rl.curriculum import Curriculum
 from drlth.rl.logger import RunLogger
@@ -59,6 +59,7 @@ from drlth.rl.ppo import (
 from drlth.rl.storage import FrameRolloutStorage
 from drlth.rl.validation import ValidationResult, validate
 from drlth.rl.vecinfo import REWARD_TERMS
+from drlth.seeds import TRAIN_SEED_LIMIT, tuning_seeds
 from drlth.sim import set_numba_threads
 
 EnvFactory = Callable[..., Any]
@@ -84,10 +85,6 @@ def default_model_factory(model_cfg: dict) -> torch.nn.Module:
     from drlth.models import ModelConfig, build_model
 
     return build_model(load_dataclass(ModelConfig, model_cfg, "model"))
-
-
-#: Training reset seeds stay below the validation range (990,000-999,999; drlth.eval.runner).
-TRAIN_SEED_LIMIT = 990_000
 
 
 def resolve_device(name: str) -> torch.device:
@@ -283,8 +280,6 @@ class Trainer:
 
     def validate(self) -> ValidationResult:
         """Deterministic episodes of the current stage on validation seeds (no training RNG)."""
-        from drlth.eval.runner import tuning_seeds
-
         c, cur = self.cfg, self.curriculum.cfg
         seeds = tuning_seeds(cur.validation_episodes, cur.validation_seed_offset)
         env_id = self.curriculum.env_id

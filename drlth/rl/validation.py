@@ -1,7 +1,7 @@
 """Deterministic validation episodes for the curriculum's promotion rule (*decision*).
 
 The policy acts with its mean action (as in evaluation, ``drlth eval``) on episodes seeded
-from the validation range (990,000-999,999, :func:`drlth.eval.runner.tuning_seeds`), never
+from the validation range (990,000-999,999, :func:`drlth.seeds.tuning_seeds`), never
 the training or the held-out evaluation seeds. Episodes run in waves of a VectorEnv: wave
 ``k`` resets env ``e`` with seed ``seeds[k E + e]`` (a DRL-TH VectorEnv reset with seed ``s``
 seeds env ``e`` with ``s + e``, the episode a single env reset with that seed plays), and each

@@ -1,12 +1,12 @@
 """The baselines are reachable through the plain entry points: ``drlth.models.build_model``
-(without importing ``drlth.models.baselines``) and ``drlth.rl.checkpoint.load_policy``."""
+(without importing ``drlth.models.baselines``) and ``drlth.policies.load_policy``."""
 
 import subprocess
 import sys
 
 import numpy as np
 
-from drlth.rl.checkpoint import load_policy
+from drlth.policies import load_policy
 from drlth.rl.rgl import RGLPolicy
 
 

@@ -13,7 +13,7 @@ from drlth.deploy.types import State
 
 
 def test_navigator_equals_the_eval_policy_on_the_same_observations(onnx_path):
-    from drlth.rl.policy import load_policy
+    from drlth.policies import load_policy
 
     env = gymnasium.make("DRLTH/Town02-Task2-v0").unwrapped
     ref = load_policy(CHECKPOINT)
@@ -54,7 +54,7 @@ def test_navigator_with_a_bad_model_is_a_clear_error(tmp_path):
 
 def test_navigator_policy_in_the_eval_loop_equals_the_eval_policy(onnx_path):
     from drlth.deploy.simlink import NavigatorPolicy
-    from drlth.rl.policy import load_policy
+    from drlth.policies import load_policy
 
     env = gymnasium.make("DRLTH/Town02-Task1-v0", extra_obs=("ranges",)).unwrapped
     ref = load_policy(CHECKPOINT)

@@ -73,14 +73,11 @@ def test_records_roundtrip_and_recompute(tmp_path):
     assert (tmp_path / "summary.json").is_file()
 
 
-def test_checkpoint_without_loader_is_clear_error(tmp_path):
+def test_missing_or_empty_checkpoint_is_clear_error(tmp_path):
     with pytest.raises(CheckpointError, match="not found"):
         build_policy(PolicySpec("checkpoint", str(tmp_path / "nope")))
-    try:
-        import drlth.rl.checkpoint  # noqa: F401
-    except ImportError:
-        with pytest.raises(CheckpointError, match="load_policy"):
-            build_policy(PolicySpec("checkpoint", str(tmp_path)))
+    with pytest.raises(CheckpointError, match="no usable checkpoint"):
+        build_policy(PolicySpec("checkpoint", str(tmp_path)))
 
 
 def _fixed_rows():

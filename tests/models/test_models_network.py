@@ -195,14 +195,14 @@ def test_models_import_neither_gymnasium_nor_the_simulator():
 
 
 def test_loads_the_trainer_checkpoint_layout(tmp_path):
-    rl_ckpt = pytest.importorskip("drlth.rl.checkpoint")
+    from drlth.checkpoint import save_checkpoint
     from drlth.models.checkpoint import load_model
 
     model = seeded("drl-t", seed=8).eval()
     opt = torch.optim.Adam(model.parameters(), lr=1e-4)
     state = {"config": {"model": {"name": "drl-t"}}}
     root = tmp_path / "checkpoints"
-    rl_ckpt.save_checkpoint(root, "step-1", model.state_dict(), opt.state_dict(), {}, state)
+    save_checkpoint(root, "step-1", model.state_dict(), opt.state_dict(), {}, state)
     obs = make_obs(8, b=2)
     for where in (tmp_path / "checkpoints" / "step-1", tmp_path):  # checkpoint, then run dir
         loaded = load_model(where)

@@ -8,7 +8,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from fakes import fake_env_factory, tiny_model_factory  # noqa: E402
 
-import drlth.rl.checkpoint as ck  # noqa: E402
+import drlth.checkpoint as ck  # noqa: E402
 from drlth.config import load_dataclass  # noqa: E402
 from drlth.rl.config import TrainConfig  # noqa: E402
 from drlth.rl.trainer import Trainer  # noqa: E402

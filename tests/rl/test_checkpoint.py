@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import torch
 
+from drlth.checkpoint import find_latest, load_checkpoint, optimizer_from_flat, save_checkpoint
 from drlth.errors import CheckpointError
-from drlth.rl.checkpoint import find_latest, load_checkpoint, optimizer_from_flat, save_checkpoint
 
 from .fakes import TinyNet
 

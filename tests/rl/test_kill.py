@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from drlth.rl.checkpoint import find_latest, load_checkpoint
+from drlth.checkpoint import find_latest, load_checkpoint
 from drlth.rl.trainer import Trainer
 
 from .fakes import fake_env_factory, tiny_model_factory

@@ -10,7 +10,7 @@ from drlth.errors import CheckpointError
 from drlth.history import stack_history
 from drlth.models import ModelConfig, build_model
 from drlth.models.checkpoint import save_model
-from drlth.rl.checkpoint import load_policy
+from drlth.policies import load_policy
 from drlth.rl.policy import TrainedPolicy, export_policy
 from drlth.rl.ppo import ACTION_HIGH, ACTION_LOW, torch_threads
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from drlth.envs import make
-from drlth.rl.checkpoint import load_policy
+from drlth.policies import load_policy
 
 SHIPPED = Path(__file__).resolve().parents[2] / "checkpoints" / "drlth-town02"
 

@@ -5,8 +5,9 @@
 - :mod:`.trainer`: demonstrations (DWA / ORCA), imitation warm start, DQN-style value learning.
 - :mod:`.policy`: :class:`RGLPolicy` (the evaluation protocol) and :func:`load_rgl_policy`.
 
-Command line: ``python -m drlth.rl.rgl train CONFIG --out RUN`` and
-``python -m drlth.rl.rgl eval --checkpoint RUN --task 1 2 --episodes 20``.
+Command line: ``drlth train CONFIG --out RUN`` with ``algo: rgl`` in CONFIG (the algorithm
+registry, :mod:`drlth.rl.algorithms`) and ``drlth eval --checkpoint RUN --task 1 2``
+(:func:`drlth.policies.load_policy` knows RGL checkpoints).
 """
 
 from drlth.rl.rgl.config import (

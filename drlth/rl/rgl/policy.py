@@ -1,20 +1,19 @@
 """The RGL policy behind the evaluation protocol, and its checkpoint format.
 
-A checkpoint is a standard ``drlth-checkpoint`` directory (``drlth.rl.checkpoint``:
+A checkpoint is a standard ``drlth-checkpoint`` directory (:mod:`drlth.checkpoint`:
 safetensors + JSON, never pickles) whose ``state.json`` has ``"algo": "rgl"`` and the
 resolved :class:`~drlth.rl.rgl.config.RGLConfig` under ``"config"``; :func:`load_rgl_policy`
-reads it. ``drlth.rl.checkpoint.load_policy`` should dispatch here when ``algo == "rgl"``
-(see :func:`is_rgl_checkpoint`).
+reads it, and :func:`drlth.policies.load_policy` dispatches here when ``algo == "rgl"``.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from drlth.checkpoint import checkpoint_algo, find_latest, load_checkpoint
 from drlth.config import load_dataclass
 from drlth.errors import CheckpointError
 from drlth.models.baselines.rgl import RGLNetwork
@@ -69,16 +68,10 @@ def _robot_kw(cfg: RGLActConfig) -> dict:
 
 def is_rgl_checkpoint(path: str | Path) -> bool:
     """True when ``path`` (a checkpoint dir, or a run dir with ``checkpoints/``) is RGL's."""
-    path = Path(path)
-    for p in (path / "state.json", path / "checkpoints" / "latest"):
-        if p.name == "latest" and p.is_file():
-            p = path / "checkpoints" / p.read_text().strip() / "state.json"
-        if p.is_file():
-            try:
-                return json.loads(p.read_text()).get("algo") == ALGO
-            except (json.JSONDecodeError, UnicodeDecodeError):
-                return False
-    return False
+    try:
+        return checkpoint_algo(path) == ALGO
+    except CheckpointError:
+        return False
 
 
 def load_rgl_policy(path: str | Path) -> RGLPolicy:
@@ -86,8 +79,6 @@ def load_rgl_policy(path: str | Path) -> RGLPolicy:
 
     :raises CheckpointError: when it is not an RGL checkpoint or does not fit the network.
     """
-    from drlth.rl.checkpoint import find_latest, load_checkpoint
-
     path = Path(path)
     if not (path / "state.json").is_file():
         path = find_latest(path)

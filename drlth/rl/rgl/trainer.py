@@ -381,7 +381,7 @@ class RGLTrainer:
 
     def save(self) -> Path:
         """Write the checkpoint ``run_dir/checkpoints/final`` (drlth-checkpoint format)."""
-        from drlth.rl.checkpoint import save_checkpoint
+        from drlth.checkpoint import save_checkpoint
 
         self.run_dir.mkdir(parents=True, exist_ok=True)
         dump_yaml(self.cfg, self.run_dir / "config.yaml")

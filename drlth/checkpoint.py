@@ -1,4 +1,8 @@
-"""Checkpoints that cannot run code: safetensors for tensors, JSON for the rest.
+"""The checkpoint format: safetensors for tensors, JSON for the rest; nothing that runs code.
+
+This module knows the files, not what trained them: the trainers (:mod:`drlth.rl.trainer`,
+:mod:`drlth.rl.rgl.trainer`) write it, :mod:`drlth.models.checkpoint` reads networks from it
+and :mod:`drlth.policies` turns it into a policy, dispatching on :func:`checkpoint_algo`.
 
 A checkpoint is a directory::
 
@@ -17,6 +21,10 @@ pointing at a complete one.
 Loading never unpickles: JSON is parsed with :mod:`json`, tensors with
 safetensors (which refuses anything that is not its own format, such as a
 pickle); digests are checked first, and every float tensor must be finite.
+
+The algorithm that wrote a checkpoint is ``state.json``'s ``"algo"`` (``"rgl"``, ...); a
+shipped network (``config.json`` + ``model.safetensors``, :func:`drlth.models.checkpoint.
+save_model`) may carry one too. Without it the algorithm is :data:`DEFAULT_ALGO`, PPO's.
 """
 
 from __future__ import annotations
@@ -29,17 +37,21 @@ import uuid
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
 
 from drlth.errors import CheckpointError
+
+if TYPE_CHECKING:
+    import torch
 
 FORMAT = "drlth-checkpoint"
 FORMAT_VERSION = 1
 TENSOR_FILES = ("model.safetensors", "optimizer.safetensors", "trainer.safetensors")
 LATEST = "latest"
+#: Algorithm of a checkpoint whose JSON names none (the PPO trainer and shipped networks).
+DEFAULT_ALGO = "ppo"
 
 
 @dataclass
@@ -82,9 +94,15 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def _is_tensor(x: Any) -> bool:
+    """A torch tensor (told without importing torch: this module imports it only to write or
+    read tensor files)."""
+    return type(x).__module__.startswith("torch") and hasattr(x, "detach")
+
+
 def _check_finite(name: str, tensors: Mapping[str, Any]) -> None:
     for key, t in tensors.items():
-        arr = t.detach().cpu().numpy() if isinstance(t, torch.Tensor) else np.asarray(t)
+        arr = t.detach().cpu().numpy() if _is_tensor(t) else np.asarray(t)
         if arr.dtype.kind in "fc" and not np.all(np.isfinite(arr)):
             raise CheckpointError(f"{name}: tensor '{key}' holds NaN or Inf values")
 
@@ -95,7 +113,7 @@ def optimizer_to_flat(opt_state: dict[str, Any]) -> tuple[dict[str, torch.Tensor
     scalars: dict[str, dict[str, Any]] = {}
     for idx, st in opt_state["state"].items():
         for name, value in st.items():
-            if isinstance(value, torch.Tensor):
+            if _is_tensor(value):
                 tensors[f"state.{idx}.{name}"] = value.detach().cpu().contiguous()
             else:
                 scalars.setdefault(str(idx), {})[name] = value
@@ -305,15 +323,37 @@ def find_latest(root: str | Path) -> Path:
     raise CheckpointError(f"no usable checkpoint under {root}: {detail}")
 
 
-def load_policy(path: str | Path, threads: int = 1):
-    """The deterministic :class:`~drlth.rl.policy.TrainedPolicy` of a checkpoint directory.
+def checkpoint_dir(path: str | Path) -> Path:
+    """The checkpoint directory ``path`` names: itself when it holds ``state.json`` or
+    ``config.json``, else the newest usable checkpoint of the run (:func:`find_latest`).
 
-    Used by ``drlth eval --checkpoint DIR``; see :func:`drlth.rl.policy.load_policy`. RGL
-    checkpoints (``"algo": "rgl"``) load as :class:`drlth.rl.rgl.RGLPolicy`.
+    :raises CheckpointError: when ``path`` is not a directory or holds no usable checkpoint.
     """
-    from drlth.rl.policy import load_policy as _load
-    from drlth.rl.rgl import is_rgl_checkpoint, load_rgl_policy
+    path = Path(path)
+    if not path.is_dir():
+        raise CheckpointError(f"checkpoint directory not found: {path}")
+    if (path / "state.json").is_file() or (path / "config.json").is_file():
+        return path
+    return find_latest(path)
 
-    if is_rgl_checkpoint(path):
-        return load_rgl_policy(path)
-    return _load(path, threads=threads)
+
+def checkpoint_algo(path: str | Path) -> str:
+    """The algorithm that wrote the checkpoint (or run) ``path``: the ``"algo"`` of its
+    ``config.json`` or ``state.json``, :data:`DEFAULT_ALGO` when it names none.
+
+    Only the JSON is read (no tensors, no digests).
+
+    :raises CheckpointError: no checkpoint there, or JSON that is not a mapping.
+    """
+    d = checkpoint_dir(path)
+    f = d / "config.json" if (d / "config.json").is_file() else d / "state.json"
+    try:
+        doc = json.loads(f.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CheckpointError(f"checkpoint {f}: invalid JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise CheckpointError(f"checkpoint {f}: not a JSON mapping")
+    algo = doc.get("algo", DEFAULT_ALGO)
+    if not isinstance(algo, str):
+        raise CheckpointError(f"checkpoint {f}: 'algo' must be a string, got {algo!r}")
+    return algo
