@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from drlth.deploy.runtime import OnnxActor  # noqa: F401  (re-exported; torch-free)
-from drlth.models.cache import roll_cache
+from drlth.history import shift_in
 
 INPUT_NAMES = ("fpv", "bev", "fr_cache", "fl_cache", "velocity", "goal", "reset")
 OUTPUT_NAMES = ("mean", "value", "fr_cache_out", "fl_cache_out")
@@ -48,8 +48,8 @@ class ActingStep(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """Shapes: see the module docstring."""
         fr, fl = self.model.encode(fpv, bev)  # [B, F] each
-        fr_seq = roll_cache(fr_cache, fr, reset)  # [B, T, F]
-        fl_seq = roll_cache(fl_cache, fl, reset)
+        fr_seq = shift_in(fr_cache, fr, reset)  # [B, T, F]
+        fl_seq = shift_in(fl_cache, fl, reset)
         out = self.model.forward_features(fr_seq, fl_seq, velocity, goal)
         return out.mean, out.value, fr_seq, fl_seq
 

@@ -17,6 +17,7 @@ from gymnasium import spaces
 from drlth.config import load_dataclass
 from drlth.envs.reward import TERMS, RewardConfig, RewardTracker, closest_approach, total
 from drlth.errors import ConfigError, SensorDataError
+from drlth.history import FrameHistory
 from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
 from drlth.sim.scenario import ScenarioConfig
 from drlth.sim.sensors import SensorConfig
@@ -106,8 +107,9 @@ class EnvCore:
         check_route_fits(self.world.town, config.scenario)  # a clear error, not failed resets
         self.reward = RewardTracker(E, config.reward, wc.control_dt)
         T = config.history
-        self.fpv = np.zeros((E, T, 84, 84), np.uint8)
-        self.bev = np.zeros((E, T, 64, 64), np.uint8)
+        # the observation stacks [E, T, Y, X], oldest first, updated in place
+        self.fpv_history = FrameHistory.allocate(E, T, (84, 84), np.uint8)
+        self.bev_history = FrameHistory.allocate(E, T, (64, 64), np.uint8)
         R = self.world.sensor_config.beams
         self._fpv_now = np.zeros((E, 84, 84), np.uint8)
         self._bev_now = np.zeros((E, 64, 64), np.uint8)
@@ -123,6 +125,16 @@ class EnvCore:
             high=np.array([wc.v_max, wc.w_max], np.float32),
             dtype=np.float32,
         )
+
+    @property
+    def fpv(self) -> np.ndarray:
+        """The FPV stacks [E, T, 84, 84] uint8, oldest first (the history's own buffer)."""
+        return self.fpv_history.window
+
+    @property
+    def bev(self) -> np.ndarray:
+        """The BEV stacks [E, T, 64, 64] uint8, oldest first (the history's own buffer)."""
+        return self.bev_history.window
 
     def _observation_space(self) -> spaces.Dict:
         T = self.config.history
@@ -168,8 +180,8 @@ class EnvCore:
             # only the new episodes need a first frame: the others were sensed this step
             w.sense_subset(envs, self._fpv_now, self._bev_now, self._ranges)
         # DESIGN.md: the history is padded by repeating the first frame
-        self.fpv[envs] = self._fpv_now[envs, None]
-        self.bev[envs] = self._bev_now[envs, None]
+        self.fpv_history.restart_inplace(envs, self._fpv_now[envs])
+        self.bev_history.restart_inplace(envs, self._bev_now[envs])
         d = w.goal_robot_frame()[:, 0]
         self.reward.reset(envs, d[envs].astype(np.float64))
         self.episode_return[envs] = 0.0
@@ -202,12 +214,8 @@ class EnvCore:
         w = self.world
         target = w.goal_world()  # [E, 2] the step's target (before a subgoal switch)
         out = w.step(a, sense_into=self._sense_buffers())
-        T = self.config.history
-        if T > 1:
-            self.fpv[:, :-1] = self.fpv[:, 1:]
-            self.bev[:, :-1] = self.bev[:, 1:]
-        self.fpv[:, -1] = self._fpv_now
-        self.bev[:, -1] = self._bev_now
+        self.fpv_history.push_inplace(self._fpv_now)
+        self.bev_history.push_inplace(self._bev_now)
         collided = out.collision != NO_COLLISION
         # Eq. 4 on reaching: closest approach to the reached target on the robot's heading
         rel = target - w.robot_pose[:, :2]  # [E, 2] world frame

@@ -50,6 +50,38 @@ def _is_torch(x: Any) -> bool:
     return type(x).__module__.startswith("torch")
 
 
+def shift_in(window: Any, item: Any, restart: Any = None) -> Any:
+    """The window after ``item`` arrives: the oldest slot drops out, ``item`` becomes the
+    newest; where ``restart`` is True the window is ``T`` copies of ``item`` (the padding rule).
+
+    The one implementation of the window step (numpy or torch; a new array, ``window`` is not
+    changed). Its torch form is a concatenation and a select, so it traces into the ONNX
+    acting step (:mod:`drlth.deploy.onnx_export`).
+
+    :param window: [E, T, *S], oldest first.
+    :param item: [E, *S], the newest item per environment.
+    :param restart: bool [E] (numpy, or a torch tensor with a torch ``window``) or None: True
+        where ``item`` is the first frame of an episode.
+    :returns: [E, T, *S].
+    """
+    if _is_torch(item):
+        import torch
+
+        shifted = torch.cat([window[:, 1:], item.unsqueeze(1)], dim=1)  # [E, T, *S]
+        if restart is None:
+            return shifted
+        if not isinstance(restart, torch.Tensor):  # (a tensor passes as is: ONNX tracing)
+            restart = torch.as_tensor(restart, dtype=torch.bool, device=item.device)
+        repeated = item.unsqueeze(1).expand_as(window)  # [E, T, *S]
+        return torch.where(restart.view(-1, *([1] * item.dim())), repeated, shifted)
+    item = np.asarray(item)
+    shifted = np.concatenate([window[:, 1:], item[:, None]], axis=1)
+    if restart is not None:
+        rows = np.flatnonzero(restart)
+        shifted[rows] = item[rows][:, None]
+    return shifted
+
+
 class FrameHistory:
     """The last ``T`` items of each of ``E`` environments (frames or embeddings).
 
@@ -57,6 +89,13 @@ class FrameHistory:
     ``[E, T, ...]``, oldest first. :meth:`push` with ``new_episode[e] = True``
     restarts environment ``e``: all its slots become the new item, which is
     the padding rule of DRL-TH (repeat the first frame).
+
+    Users: the env's observation stacks (:mod:`drlth.envs.core`, in place:
+    :meth:`allocate`, :meth:`push_inplace`, :meth:`restart_inplace`), PPO's embedding windows
+    while collecting (:mod:`drlth.rl.ppo`), the evaluation policy
+    (:class:`drlth.rl.policy.TrainedPolicy`), the model's incremental cache
+    (:class:`drlth.models.FrameCache`) and the ONNX acting step, the last two through
+    :func:`shift_in`.
 
     Shapes: item ``[E, *S]`` -> :attr:`window` ``[E, T, *S]``.
     """
@@ -66,6 +105,16 @@ class FrameHistory:
             raise ValueError(f"history length must be >= 1, got {length}")
         self.length = length
         self.window: Any = None  #: [E, T, *S] or None before the first push
+
+    @classmethod
+    def allocate(
+        cls, num_envs: int, length: int, shape: tuple[int, ...], dtype: Any
+    ) -> FrameHistory:
+        """A history whose window is a zeroed numpy buffer [E, T, *S], for the in-place
+        methods (no allocation per step)."""
+        h = cls(length)
+        h.window = np.zeros((num_envs, length, *shape), dtype)
+        return h
 
     def reset(self, first: Any) -> Any:
         """Start every environment from ``first`` [E, *S]; returns the window."""
@@ -85,35 +134,37 @@ class FrameHistory:
         """
         if self.window is None:
             return self.reset(item)
-        if _is_torch(item):
-            import torch
+        if new_episode is not None and not np.any(new_episode):
+            new_episode = None
+        self.window = shift_in(self.window, item, new_episode)
+        return self.window
 
-            win = torch.cat([self.window[:, 1:], item.unsqueeze(1)], dim=1)
-            if new_episode is not None and bool(np.any(new_episode)):
-                idx = torch.as_tensor(np.flatnonzero(new_episode), device=item.device)
-                win[idx] = item[idx].unsqueeze(1).expand_as(win[idx])
-        else:
-            item = np.asarray(item)
-            win = np.concatenate([self.window[:, 1:], item[:, None]], axis=1)
-            if new_episode is not None:
-                rows = np.flatnonzero(new_episode)
-                win[rows] = item[rows][:, None]
-        self.window = win
-        return win
-
-    def peek(self, item: Any, rows: np.ndarray) -> Any:
+    def peek(self, item: Any, rows: np.ndarray, new_episode: Any = None) -> Any:
         """The windows that pushing ``item`` into environments ``rows`` would give.
 
         Nothing is stored; used for the value of a final observation before an
-        autoreset replaces it.
+        autoreset replaces it, and of the observation after a rollout.
 
         :param item: [R, *S], one item per row.
         :param rows: int [R], environment indices.
+        :param new_episode: bool [R] or None; True where ``item`` starts an episode.
         :returns: [R, T, *S].
         """
+        if new_episode is not None and not np.any(new_episode):
+            new_episode = None
         if _is_torch(item):
             import torch
 
-            idx = torch.as_tensor(rows, device=item.device, dtype=torch.long)
-            return torch.cat([self.window[idx, 1:], item.unsqueeze(1)], dim=1)
-        return np.concatenate([self.window[rows, 1:], np.asarray(item)[:, None]], axis=1)
+            rows = torch.as_tensor(rows, device=item.device, dtype=torch.long)
+        return shift_in(self.window[rows], item, new_episode)
+
+    def push_inplace(self, item: np.ndarray) -> np.ndarray:
+        """Append ``item`` [E, *S] into the numpy window itself (see :meth:`allocate`)."""
+        self.window[:, :-1] = self.window[:, 1:]
+        self.window[:, -1] = item
+        return self.window
+
+    def restart_inplace(self, rows: np.ndarray, first: np.ndarray) -> None:
+        """Make the windows of environments ``rows`` ``T`` copies of ``first`` [R, *S]
+        (in the numpy window itself)."""
+        self.window[rows] = first[:, None]

@@ -13,7 +13,7 @@ Sec. III-B (head)     :class:`drlth.models.heads.ActorCriticHead`
 ====================  ===================================================
 """
 
-from drlth.models.cache import FrameCache, roll_cache
+from drlth.models.cache import FrameCache
 from drlth.models.config import ModelConfig
 from drlth.models.network import DRLH, DRLT, DRLTH, ActorCriticOutput
 from drlth.models.registry import MODELS, build_model, register_model
@@ -28,7 +28,6 @@ __all__ = [
     "ModelConfig",
     "build_model",
     "register_model",
-    "roll_cache",
 ]
 
 # Registers the paper's baselines (mmrl, alvo, rgl) in MODELS; after the core names on purpose.

@@ -1,27 +1,16 @@
 """Incremental acting: keep the last T frame embeddings per environment (DESIGN.md section 5).
 
 Consecutive observations share T-1 of their T frames, so an acting step encodes only the
-newest frame and rolls it into the cached window. History padding at an episode start repeats
-the first frame, exactly as the environment pads its stacks.
+newest frame and rolls it into the cached window with :func:`drlth.history.shift_in`, the one
+window step of the env's stacks, PPO and the ONNX export. History padding at an episode start
+repeats the first frame, exactly as the environment pads its stacks.
 """
 
 from __future__ import annotations
 
 import torch
 
-
-def roll_cache(cache: torch.Tensor, new: torch.Tensor, reset: torch.Tensor) -> torch.Tensor:
-    """Append the newest embedding to a window, oldest first.
-
-    :param cache: [B, T, F] previous window (index T-1 = previous frame).
-    :param new: [B, F] embedding of the newest frame.
-    :param reset: bool [B]; True where the newest frame starts an episode: the window becomes
-        T copies of it (padding rule "repeat the first frame").
-    :returns: [B, T, F] new window (index T-1 = newest frame).
-    """
-    shifted = torch.cat([cache[:, 1:], new.unsqueeze(1)], dim=1)  # [B, T, F]
-    repeated = new.unsqueeze(1).expand_as(cache)  # [B, T, F]
-    return torch.where(reset.view(-1, 1, 1), repeated, shifted)
+from drlth.history import shift_in
 
 
 class FrameCache:
@@ -69,7 +58,7 @@ class FrameCache:
         first = ~self.filled
         if reset is not None:
             first = first | torch.as_tensor(reset, dtype=torch.bool, device=first.device)
-        self.fr = roll_cache(self.fr, fr_new, first)
-        self.fl = roll_cache(self.fl, fl_new, first)
+        self.fr = shift_in(self.fr, fr_new, first)
+        self.fl = shift_in(self.fl, fl_new, first)
         self.filled = torch.ones_like(self.filled)
         return self.fr, self.fl

@@ -539,12 +539,8 @@ def _collect(env, model, storage, state, gamma, generator, normalizer, teacher):
     fr, fl = _encode_newest(model, obs)
     rows = np.arange(E)
     new_ep = state.age == 0
-    fr_seq = state.fr_hist.peek(fr, rows)
-    fl_seq = state.fl_hist.peek(fl, rows)
-    if new_ep.any():
-        idx = _t(np.flatnonzero(new_ep), dev)
-        fr_seq[idx] = fr[idx].unsqueeze(1).expand_as(fr_seq[idx])
-        fl_seq[idx] = fl[idx].unsqueeze(1).expand_as(fl_seq[idx])
+    fr_seq = state.fr_hist.peek(fr, rows, new_ep)
+    fl_seq = state.fl_hist.peek(fl, rows, new_ep)
     last_value = _np(
         model.forward_features(fr_seq, fl_seq, _t(obs["velocity"], dev), _t(obs["goal"], dev)).value
     )

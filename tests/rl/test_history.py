@@ -39,3 +39,37 @@ def test_peek_does_not_store():
     w = h.peek(np.array([[9.0]]), np.array([1]))
     assert w.tolist() == [[[2.0], [2.0], [9.0]]]
     assert h.window[:, -1, 0].tolist() == [1.0, 2.0]
+
+
+def test_all_window_forms_agree_with_the_reference():
+    # shift_in (numpy, torch with a numpy or a tensor mask), the in-place buffer of the env's
+    # stacks and the model's FrameCache give the reference windows, frame for frame
+    from drlth.history import shift_in
+    from drlth.models import FrameCache
+
+    rng = np.random.default_rng(1)
+    E, N, T = 4, 25, 6
+    frames = rng.integers(0, 255, (N, E, 3), dtype=np.int64)
+    starts = rng.random((N, E)) < 0.25
+    starts[0] = True
+    ref = np.stack([stack_history(frames[:, e], starts[:, e], T) for e in range(E)], 1)
+    inplace = FrameHistory.allocate(E, T, (3,), np.int64)
+    cache = FrameCache(E, history=T, dim=3)
+    w_np = np.zeros((E, T, 3), np.int64)
+    w_t = torch.zeros(E, T, 3, dtype=torch.int64)
+    for i in range(N):
+        w_np = shift_in(w_np, frames[i], starts[i])
+        w_t = shift_in(w_t, torch.from_numpy(frames[i]), torch.from_numpy(starts[i]))
+        inplace.push_inplace(frames[i])
+        rows = np.flatnonzero(starts[i])
+        inplace.restart_inplace(rows, frames[i][rows])
+        fr, _ = cache.push(torch.from_numpy(frames[i]).float(), torch.zeros(E, 3), starts[i])
+        for w in (w_np, w_t.numpy(), inplace.window, fr.numpy()):
+            np.testing.assert_array_equal(w, ref[i])
+
+
+def test_peek_can_restart_rows():
+    h = FrameHistory(3)
+    h.push(torch.tensor([[1.0], [2.0]]))
+    w = h.peek(torch.tensor([[8.0], [9.0]]), np.array([0, 1]), np.array([False, True]))
+    assert w.tolist() == [[[1.0], [1.0], [8.0]], [[9.0], [9.0], [9.0]]]
