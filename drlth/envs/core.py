@@ -16,6 +16,7 @@ from gymnasium import spaces
 
 from drlth.config import load_dataclass
 from drlth.envs.reward import TERMS, RewardConfig, RewardTracker, closest_approach, total
+from drlth.envs.robot import action_limits
 from drlth.errors import ConfigError, SensorDataError
 from drlth.history import FrameHistory
 from drlth.sim.geometry import COLLISION_CLASSES, NO_COLLISION
@@ -120,11 +121,8 @@ class EnvCore:
         """Render the sensors (``drlth bench sim --no-sensors`` turns it off)."""
         self.lidar_range = float(self.world.sensor_config.lidar_range)
         self.single_observation_space = self._observation_space()
-        self.single_action_space = spaces.Box(
-            low=np.array([0.0, -wc.w_max], np.float32),
-            high=np.array([wc.v_max, wc.w_max], np.float32),
-            dtype=np.float32,
-        )
+        low, high = action_limits(wc)
+        self.single_action_space = spaces.Box(low=low, high=high, dtype=np.float32)
 
     @property
     def fpv(self) -> np.ndarray:
@@ -141,11 +139,7 @@ class EnvCore:
         d: dict[str, spaces.Space] = {
             "fpv": spaces.Box(0, 1, (T, 84, 84), np.uint8),
             "bev": spaces.Box(0, 1, (T, 64, 64), np.uint8),
-            "velocity": spaces.Box(
-                np.array([0.0, -self.config.world.w_max], np.float32),
-                np.array([self.config.world.v_max, self.config.world.w_max], np.float32),
-                dtype=np.float32,
-            ),
+            "velocity": spaces.Box(*action_limits(self.config.world), dtype=np.float32),
             "goal": spaces.Box(
                 np.array([0.0, -1.0, -1.0], np.float32),
                 np.array([np.inf, 1.0, 1.0], np.float32),

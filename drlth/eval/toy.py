@@ -15,8 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drlth.planners.base import HALF_LENGTH, HALF_WIDTH, LIDAR_RANGE_M
-from drlth.planners.dwa import footprint_distance
+from drlth.envs.robot import HALF_LENGTH, HALF_WIDTH, LIDAR_RANGE_M, footprint_distance
 
 
 @dataclass(frozen=True)

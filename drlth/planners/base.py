@@ -1,4 +1,7 @@
-"""Shared pieces of the classical planners: action bounds, observation decoding.
+"""Shared pieces of the classical planners: action clipping, observation decoding.
+
+The action bounds, the footprint and the LiDAR range are the env's
+(:mod:`drlth.envs.robot`, from ``WorldConfig`` and ``SensorConfig``).
 
 Planners read observation keys only (ARCHITECTURE.md "Environment"):
 
@@ -15,15 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from drlth.envs.robot import LIDAR_RANGE_M, V_MAX, V_MIN, W_MAX, W_MIN
 from drlth.errors import SensorDataError
-
-#: Action bounds of the env: v in [0, 2] m/s, w in [-1, 1] rad/s.
-V_MIN, V_MAX = 0.0, 2.0
-W_MIN, W_MAX = -1.0, 1.0
-#: Robot footprint half-extents [m] (2.2 m x 1.5 m box centred on the pose).
-HALF_LENGTH, HALF_WIDTH = 1.1, 0.75
-#: LiDAR maximum range [m] (returns at or beyond it are "no hit").
-LIDAR_RANGE_M = 15.0
 
 
 def clip_action(v: float, w: float) -> np.ndarray:

@@ -41,15 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from drlth.envs.robot import HALF_LENGTH, HALF_WIDTH, V_MAX, V_MIN, W_MAX, W_MIN, footprint_distance
 from drlth.planners.base import (
     CYCLIST,
-    HALF_LENGTH,
-    HALF_WIDTH,
     PEDESTRIAN,
-    V_MAX,
-    V_MIN,
-    W_MAX,
-    W_MIN,
     clip_action,
     goal_xy,
     known_offroad,
@@ -92,20 +87,6 @@ class DWAConfig:
     #: left to the disc's prediction, not kept as static points; off (< 0) by default:
     #: 0.15 m did not raise the tuning SR (docs/EVALUATION.md, tuning log) [m]
     agent_hit_margin_m: float = -1.0
-
-
-def footprint_distance(px, py, pose_x, pose_y, pose_yaw) -> np.ndarray:
-    """Distance [m] from points to the robot footprint at poses (0 inside); broadcasts.
-
-    :param px, py: point coordinates [...].
-    :param pose_x, pose_y, pose_yaw: poses of the box centre [...].
-    """
-    dx = px - pose_x
-    dy = py - pose_y
-    c, s = np.cos(pose_yaw), np.sin(pose_yaw)
-    lx = np.abs(c * dx + s * dy) - HALF_LENGTH
-    ly = np.abs(-s * dx + c * dy) - HALF_WIDTH
-    return np.hypot(np.maximum(lx, 0.0), np.maximum(ly, 0.0))
 
 
 def unicycle_rollout(v, w, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -26,10 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drlth.envs.robot import HALF_LENGTH, HALF_WIDTH, V_MAX
 from drlth.planners.base import (
-    HALF_LENGTH,
-    HALF_WIDTH,
-    V_MAX,
     clip_action,
     goal_xy,
     known_offroad,

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drlth.planners.base import V_MAX, W_MAX, clip_action, goal_xy, require
+from drlth.envs.robot import V_MAX, W_MAX
+from drlth.planners.base import clip_action, goal_xy, require
 
 
 @dataclass(frozen=True)

@@ -27,8 +27,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from drlth.envs.robot import V_MAX, W_MAX
 from drlth.history import FrameHistory
-from drlth.rl.ppo import ACTION_HIGH, torch_threads
+from drlth.rl.ppo import torch_threads
 
 __all__ = ["TrainedPolicy", "export_policy", "load_trained_policy"]
 
@@ -50,9 +51,9 @@ class TrainedPolicy:
         self.threads = threads
         cfg = getattr(model, "cfg", None)
         self.history = int(getattr(cfg, "history", 6))
-        # the model's own bounds (its mean is inside them already); the paper's otherwise
-        v_max = float(getattr(cfg, "v_max", ACTION_HIGH[0]))
-        w_max = float(getattr(cfg, "w_max", ACTION_HIGH[1]))
+        # the model's own bounds (its mean is inside them already); the default robot's otherwise
+        v_max = float(getattr(cfg, "v_max", V_MAX))
+        w_max = float(getattr(cfg, "w_max", W_MAX))
         self.low = np.array([0.0, -w_max], np.float32)
         self.high = np.array([v_max, w_max], np.float32)
         self.last_alphas: np.ndarray | None = None

@@ -15,9 +15,9 @@ The policy is a diagonal Gaussian around the model's bounded mean
 (``out.mean`` [B, 2]) with log-std ``out.log_std`` [B, 2] when the model gives one
 (``ModelConfig.state_std``), else the state-independent ``model.log_std`` [2]
 (:func:`policy_log_std`); sampled actions are stored unclipped and clipped to the
-env's action bounds (``env.single_action_space``; :data:`ACTION_LOW` /
-:data:`ACTION_HIGH` for an env without one) before the env step. The model follows
-the ``drlth.models`` contract: ``encode(fpv, bev)`` -> (fr, fl) [N, F] and
+env's action bounds (``env.single_action_space``; for an env without one, those of the
+default ``WorldConfig``, :func:`drlth.envs.robot.action_limits`) before the env step. The
+model follows the ``drlth.models`` contract: ``encode(fpv, bev)`` -> (fr, fl) [N, F] and
 ``forward_features(fr_seq, fl_seq, velocity, goal)`` with sequences [B, T, F].
 """
 
@@ -39,8 +39,6 @@ from drlth.rl.storage import FrameRolloutStorage, compute_gae
 from drlth.rl.vecinfo import REWARD_TERMS, final_info_value, final_obs_rows, step_terms
 
 __all__ = [
-    "ACTION_HIGH",
-    "ACTION_LOW",
     "RolloutState",
     "collect",
     "compute_gae",
@@ -55,17 +53,17 @@ __all__ = [
     "update",
 ]
 
-#: Action bounds (v [m/s], w [rad/s]) of the paper, for envs without an action space.
-ACTION_LOW = np.array([0.0, -1.0], np.float32)
-ACTION_HIGH = np.array([2.0, 1.0], np.float32)
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
-def action_bounds(env) -> tuple[np.ndarray, np.ndarray]:
-    """(low [2], high [2]) float32 of ``env.single_action_space``, or the paper's bounds."""
+def action_bounds(env=None) -> tuple[np.ndarray, np.ndarray]:
+    """(low [2], high [2]) float32 of ``env.single_action_space``; for an env without one
+    (or ``env`` None), the bounds of the default ``WorldConfig`` (the paper's robot)."""
     space = getattr(env, "single_action_space", None)
     if space is None or not hasattr(space, "low"):
-        return ACTION_LOW, ACTION_HIGH
+        from drlth.envs.robot import action_limits
+
+        return action_limits()
     return np.asarray(space.low, np.float32), np.asarray(space.high, np.float32)
 
 
@@ -224,7 +222,8 @@ def minibatch_loss(
     )
     if imitation_coef > 0 and not value_only:
         if half_range is None:
-            half_range = (ACTION_HIGH - ACTION_LOW) / 2
+            low, high = action_bounds()
+            half_range = (high - low) / 2
         im = imitation_loss(
             out.mean, _t(batch["teacher_actions"], dev), _t(np.asarray(half_range, np.float32), dev)
         )

@@ -25,10 +25,6 @@ import numpy as np
 
 __all__ = ["MixedTeacher", "PrivilegedTeacher", "TeacherConfig", "make_teacher"]
 
-V_MAX, W_MAX = 2.0, 1.0
-HALF_W = 0.75  # robot half width [m]
-HALF_L = 1.1  # robot half length [m]
-
 
 @dataclass(frozen=True)
 class TeacherConfig:
@@ -61,6 +57,9 @@ class PrivilegedTeacher:
     def __init__(self, env, config: TeacherConfig | None = None):
         self.world = env.core.world
         self.config = config or TeacherConfig()
+        wc = self.world.config  # the simulated robot's bounds and box
+        self.v_max, self.w_max = float(wc.v_max), float(wc.w_max)
+        self.half_l, self.half_w = 0.5 * wc.robot_length, 0.5 * wc.robot_width
         self._index = np.zeros(self.world.num_envs, np.int64)
         self._sub_at: list[np.ndarray | None] = [None] * self.world.num_envs
         self._route_id = [None] * self.world.num_envs
@@ -111,10 +110,10 @@ class PrivilegedTeacher:
             dist = max(np.hypot(gx, gy), 1e-3)
             alpha = np.arctan2(gy, gx)
             if abs(alpha) > 1.2:
-                out[e] = (0.1, np.copysign(W_MAX, alpha))
+                out[e] = (0.1, np.copysign(self.w_max, alpha))
                 continue
             kappa = 2.0 * np.sin(alpha) / max(dist, 1.0)
-            v = min(cfg.v_max, V_MAX) * np.cos(alpha) ** cfg.slow_exponent
+            v = min(cfg.v_max, self.v_max) * np.cos(alpha) ** cfg.slow_exponent
             # lateral position of the path (robot frame, near the robot) for the corridor
             lane_y = off * np.cos(ry - yaw)
             # agents in the corridor ahead (statics are placed clear of the route)
@@ -126,13 +125,15 @@ class PrivilegedTeacher:
                 tau = np.asarray(cfg.predict_s)[:, None]  # [T, 1]
                 px = a[ok, 0][None] + a[ok, 2][None] * tau - v * tau
                 py = a[ok, 1][None] + a[ok, 3][None] * tau
-                inside = (np.abs(py - lane_y) < HALF_W + r + cfg.margin_m) & (px > -HALF_L)
+                inside = (np.abs(py - lane_y) < self.half_w + r + cfg.margin_m) & (
+                    px > -self.half_l
+                )
                 # pass slow agents (standing pedestrians) that block the path
                 spd = np.hypot(a[ok, 2], a[ok, 3])
                 block = inside[0] & (spd < cfg.pass_speed) & (a[ok, 0] < cfg.pass_m)
                 if np.any(block) and abs(off) < 1e-6:
                     k = int(np.argmin(np.where(block, a[ok, 0], np.inf)))
-                    need = HALF_W + r[k] + cfg.margin_m + 0.3
+                    need = self.half_w + r[k] + cfg.margin_m + 0.3
                     # pass on the left (overtaking side) unless the agent is left of the path
                     self._offset[e] = (
                         (a[ok, 1][k] + need) if a[ok, 1][k] <= 0.3 else (a[ok, 1][k] - need)
@@ -140,7 +141,7 @@ class PrivilegedTeacher:
                     self._offset[e] = float(np.clip(self._offset[e], -2.5, 3.5))
                     self._clear[e] = 0
                 if np.any(inside):
-                    gap = float(np.min(np.where(inside, px - r, np.inf))) - HALF_L
+                    gap = float(np.min(np.where(inside, px - r, np.inf))) - self.half_l
                     if gap < cfg.stop_m:
                         v = 0.0
                     else:
@@ -149,10 +150,10 @@ class PrivilegedTeacher:
                 self._clear[e] += 1
                 if self._clear[e] > cfg.return_steps:
                     self._offset[e] = 0.0
-            if abs(kappa) * v > W_MAX:
-                v = W_MAX / abs(kappa)
+            if abs(kappa) * v > self.w_max:
+                v = self.w_max / abs(kappa)
             wcmd = v * kappa
-            out[e] = (np.clip(v, 0.0, V_MAX), np.clip(wcmd, -W_MAX, W_MAX))
+            out[e] = (np.clip(v, 0.0, self.v_max), np.clip(wcmd, -self.w_max, self.w_max))
         return out
 
 

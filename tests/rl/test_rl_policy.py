@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 import torch
 
+from drlth.envs.robot import action_limits
 from drlth.errors import CheckpointError
 from drlth.history import stack_history
 from drlth.models import ModelConfig, build_model
 from drlth.models.checkpoint import save_model
 from drlth.policies import load_policy
 from drlth.rl.policy import TrainedPolicy, export_policy
-from drlth.rl.ppo import ACTION_HIGH, ACTION_LOW, torch_threads
+from drlth.rl.ppo import torch_threads
 
 
 def _episode(rng, n):
@@ -57,7 +58,7 @@ def test_incremental_acting_equals_recomputing_each_stack(model):
                         "goal": torch.from_numpy(goal[i : i + 1]),
                     }
                 )
-            ref = np.clip(out.mean[0].numpy(), ACTION_LOW, ACTION_HIGH)
+            ref = np.clip(out.mean[0].numpy(), *action_limits())
             assert a6.dtype == np.float32 and a6.shape == (2,)
             np.testing.assert_allclose(a6, ref, atol=1e-5)
             np.testing.assert_allclose(a1, ref, atol=1e-5)

@@ -10,6 +10,7 @@ from drlth.envs import make_vec
 from drlth.rl.teacher import PrivilegedTeacher
 from drlth.rl.vecinfo import final_info_value
 from drlth.sim.scenario import Route
+from drlth.sim.world import WorldConfig
 
 
 def test_teacher_follows_the_route_polyline_to_the_goal_on_turning_routes():
@@ -37,6 +38,7 @@ def _fake_env(agents: np.ndarray):
     route = Route((0,), pts, np.zeros(60), pts[::10], 59.0)
     world = SimpleNamespace(
         num_envs=1,
+        config=WorldConfig(),  # the robot's bounds and box
         routes=[route],
         robot_pose=np.array([[0.0, 0.0, 0.0]]),
         robot_v=np.array([1.0]),
@@ -87,6 +89,7 @@ def _turn_env(sign: float):
     route = Route((0,), pts, yaw, pts[[0, 10, 20]], 20.0)
     world = SimpleNamespace(
         num_envs=1,
+        config=WorldConfig(),  # the robot's bounds and box
         routes=[route],
         robot_pose=np.array([[7.0, 0.0, 0.0]]),
         robot_v=np.array([2.0]),

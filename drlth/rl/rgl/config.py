@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from drlth.envs.robot import V_MAX, W_MAX
 from drlth.errors import ConfigError
 from drlth.models.baselines.rgl import RGLNetConfig
 
@@ -20,10 +21,10 @@ class RGLActConfig:
     """Exponentially spaced speeds in (0, v_max] (*paper*: 5)."""
     rotations: int = 16
     """Angular velocities evenly spaced in [-w_max, w_max] (*paper*: 16 headings)."""
-    v_max: float = 2.0
-    """Top speed [m/s] (env bound)."""
-    w_max: float = 1.0
-    """Angular-velocity bound [rad/s] (env bound)."""
+    v_max: float = V_MAX
+    """Top speed [m/s] (the env's bound, :mod:`drlth.envs.robot`)."""
+    w_max: float = W_MAX
+    """Angular-velocity bound [rad/s] (the env's bound)."""
     v_pref: float = 2.0
     """Preferred speed in gamma_bar = gamma^(dt v_pref) [m/s]."""
     gamma: float = 0.9

@@ -28,13 +28,15 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from drlth.envs.robot import HALF_LENGTH, HALF_WIDTH
+
 #: BEV cell side [m] and size (drlth.sim.sensors: 64 cells over 30 m, heading-up).
 BEV_CELL_M = 30.0 / 64.0
 BEV_SIZE = 64
 #: Radius given to a road-edge point [m].
 EDGE_RADIUS_M = 0.0
-#: Robot footprint half-extents [m].
-HALF_LENGTH_M, HALF_WIDTH_M = 1.1, 0.75
+#: Robot footprint half-extents [m] (the env's robot, :mod:`drlth.envs.robot`).
+HALF_LENGTH_M, HALF_WIDTH_M = HALF_LENGTH, HALF_WIDTH
 
 
 @dataclass
