@@ -9,6 +9,8 @@
   too.
 - ``DRLTH/Town02-Stage<1|2>-v0``: the two curriculum stages (conventional, crowded).
 - ``DRLTH/Density-<rho>-v0``: the density sweep, rho in 0.0, 0.1, ..., 0.5.
+- ``DRLTH/Toy-v0``: :class:`drlth.envs.toy.ToyScene`, a kinematic stand-in without the
+  simulator (tests, examples); its keyword arguments are ``ToySceneConfig`` fields.
 
 Each id carries a base configuration mapping; keyword arguments of
 ``gymnasium.make`` / :func:`make_vec` update it (see
@@ -38,6 +40,9 @@ from drlth.sim.scenario import (
     density_scenario,
     task_scenario,
 )
+
+#: Gymnasium id of the toy scene (:mod:`drlth.envs.toy`, registered with the others).
+TOY_ENV_ID = "DRLTH/Toy-v0"
 
 #: The ids registered on import (packaged towns) -> base configuration mapping.
 ENV_IDS: dict[str, dict[str, Any]] = {}
@@ -74,6 +79,8 @@ def register_all() -> None:
         _register(f"DRLTH/Town02-Stage{stage}-v0", curriculum_stage(stage))
     for rho in DENSITY_LEVELS:
         _register(f"DRLTH/Density-{rho:.1f}-v0", density_scenario(rho))
+    if TOY_ENV_ID not in gym.registry:
+        gym.register(id=TOY_ENV_ID, entry_point="drlth.envs.toy:ToyScene", disable_env_checker=True)
 
 
 def _register_lazy(env_id: str, base: dict[str, Any]) -> None:

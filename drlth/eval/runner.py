@@ -67,7 +67,7 @@ class PolicySpec:
 class EnvSpec:
     """Which scenario to evaluate in."""
 
-    env_id: str  #: e.g. "DRLTH/Town02-Task1-v0", "DRLTH/Density-0.3-v0", or "toy"
+    env_id: str  #: e.g. "DRLTH/Town02-Task1-v0", "DRLTH/Density-0.3-v0", "DRLTH/Toy-v0"
     town: str = ""  #: town label of the records
     task: int | None = None  #: task of the records (Table II)
     density: float | None = None  #: normalised density of the records (Tables III/IV)
@@ -103,16 +103,10 @@ def build_policy(spec: PolicySpec):
 
 
 def make_env(spec: EnvSpec, obs_keys: tuple[str, ...]):
-    """Create the single env of ``spec`` with the optional observation keys ``obs_keys`` need.
-
-    ``env_id == "toy"`` gives :class:`drlth.eval.toy.ToyScene` (kwargs = its config).
-    Otherwise the env is made with ``gymnasium.make(env_id, extra_obs=..., weather=...)``.
+    """Create the single env of ``spec`` with the optional observation keys ``obs_keys`` need:
+    ``gymnasium.make(env_id, extra_obs=..., weather=..., **kwargs)`` of any registered id
+    (``DRLTH/Toy-v0``, :class:`drlth.envs.toy.ToyScene`, included).
     """
-    if spec.env_id == "toy":
-        from drlth.config import load_dataclass
-        from drlth.eval.toy import ToyScene, ToySceneConfig
-
-        return ToyScene(load_dataclass(ToySceneConfig, spec.kwargs, where="toy"))
     try:
         import gymnasium
 
@@ -125,9 +119,9 @@ def make_env(spec: EnvSpec, obs_keys: tuple[str, ...]):
         kwargs["extra_obs"] = extra
     if spec.weather:
         kwargs["weather"] = spec.weather
-    if spec.env_id.startswith("DRLTH/"):
-        from drlth.envs.registration import base_config
+    from drlth.envs.registration import TOY_ENV_ID, base_config
 
+    if spec.env_id.startswith("DRLTH/") and spec.env_id != TOY_ENV_ID:
         base_config(spec.env_id)  # registers the id of an imported town with gymnasium
     try:
         return gymnasium.make(spec.env_id, **kwargs).unwrapped

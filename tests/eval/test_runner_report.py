@@ -21,7 +21,7 @@ from drlth.eval.runner import (
 from drlth.eval.tables import table2, table3, table4
 
 DATA = Path(__file__).parent / "data"
-TOY = EnvSpec("toy", town="Town02", task=2, kwargs={"n_static": 2, "n_pedestrians": 3})
+TOY = EnvSpec("DRLTH/Toy-v0", town="Town02", task=2, kwargs={"n_static": 2, "n_pedestrians": 3})
 
 
 def _strip(rows):

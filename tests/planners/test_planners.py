@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from drlth.envs.robot import footprint_distance
+from drlth.envs.toy import ToyScene, ToySceneConfig
 from drlth.errors import ConfigError, SensorDataError
-from drlth.eval.toy import ToyScene, ToySceneConfig
 from drlth.planners import PLANNERS, make_planner
 from drlth.planners.dwa import unicycle_rollout
 from drlth.planners.orca import orca_line, solve_orca

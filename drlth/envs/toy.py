@@ -1,21 +1,38 @@
-"""A tiny kinematic scene with the env's observation and info contract.
+"""A tiny kinematic scene with the env's observation and info contract: ``DRLTH/Toy-v0``.
 
-:class:`ToyScene` is a stand-in for ``drlth.envs`` in tests and examples: a
+:class:`ToyScene` is a stand-in for the simulator's envs in tests and examples: a
 unicycle robot (2.2 m x 1.5 m footprint) on an empty plane drives to one goal
 past static discs and pedestrians that walk at constant velocity. It gives
 the observation keys ``velocity``, ``goal``, ``ranges`` (360 beams, 15 m) and
 ``agents`` (32, 7) and the info keys of ARCHITECTURE.md "Environment", so
 planners and the evaluation runner can be tested without the simulator. It has
 no lanes, no FPV/BEV and no reward shaping (reward = progress).
+
+It is registered as :data:`TOY_ENV_ID`: ``gymnasium.make("DRLTH/Toy-v0", n_pedestrians=3)``
+(keyword arguments are :class:`ToySceneConfig` fields, strictly checked), so the evaluation
+runner makes it like any other env.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
-from drlth.envs.robot import HALF_LENGTH, HALF_WIDTH, LIDAR_RANGE_M, footprint_distance
+from drlth.config import load_dataclass
+from drlth.envs.registration import TOY_ENV_ID  # noqa: F401  (its id, re-exported)
+from drlth.envs.robot import (
+    LIDAR_RANGE_M,
+    V_MAX,
+    V_MIN,
+    W_MAX,
+    W_MIN,
+    action_limits,
+    footprint_distance,
+)
 
 
 @dataclass(frozen=True)
@@ -31,13 +48,37 @@ class ToySceneConfig:
     goal_tolerance_m: float = 1.0  #: success radius [m]
 
 
-class ToyScene:
-    """Gymnasium-style single env: ``reset(seed) -> (obs, info)``,
-    ``step(action) -> (obs, reward, terminated, truncated, info)``."""
+class ToyScene(gym.Env):
+    """Single env: ``reset(seed) -> (obs, info)``,
+    ``step(action) -> (obs, reward, terminated, truncated, info)``.
 
-    def __init__(self, config: ToySceneConfig | None = None):
-        self.config = config or ToySceneConfig()
+    :param config: the layout; or give its fields as keyword arguments.
+    :param extra_obs: accepted for the env's interface; ``ranges`` and ``agents`` are always
+        observed.
+    :raises ConfigError: an unknown config key or a bad value.
+    """
+
+    def __init__(
+        self, config: ToySceneConfig | None = None, extra_obs: tuple = (), **kwargs: Any
+    ) -> None:
+        if config is not None and kwargs:
+            raise TypeError("give either config or its fields as keyword arguments")
+        self.config = config or load_dataclass(ToySceneConfig, kwargs, where="toy")
         self._rng = np.random.default_rng(0)
+        low, high = action_limits()
+        self.action_space = spaces.Box(low, high, dtype=np.float32)
+        self.observation_space = spaces.Dict(
+            {
+                "velocity": spaces.Box(low, high, dtype=np.float32),
+                "goal": spaces.Box(
+                    np.array([0.0, -1.0, -1.0], np.float32),
+                    np.array([np.inf, 1.0, 1.0], np.float32),
+                    dtype=np.float32,
+                ),
+                "ranges": spaces.Box(0.0, LIDAR_RANGE_M, (360,), np.float32),
+                "agents": spaces.Box(-np.inf, np.inf, (32, 7), np.float32),
+            }
+        )
 
     # -- scene ------------------------------------------------------------------
     def reset(self, seed: int | None = None, options=None):
@@ -141,7 +182,7 @@ class ToyScene:
         """Apply (v, w) for one control period (4 sub-steps, collisions at each)."""
         cfg = self.config
         a = np.asarray(action, dtype=np.float64).reshape(2)
-        v, w = float(np.clip(a[0], 0.0, 2.0)), float(np.clip(a[1], -1.0, 1.0))
+        v, w = float(np.clip(a[0], V_MIN, V_MAX)), float(np.clip(a[1], W_MIN, W_MAX))
         clipped = bool(v != a[0] or w != a[1])
         self.v, self.w = v, w
         d_before = float(np.hypot(*(self.goal - self.pose[:2])))
@@ -181,7 +222,3 @@ class ToyScene:
 
     def close(self) -> None:
         """Nothing to release."""
-
-
-# Footprint constants re-exported for tests.
-FOOTPRINT_HALF_EXTENTS = (HALF_LENGTH, HALF_WIDTH)

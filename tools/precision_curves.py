@@ -5,9 +5,9 @@ frames encode the goal bearing and distance; 20-step limit) learned by a narrow 
 network (the paper's CNN encoders, feature width 32) with the paper's PPO hyperparameters
 (4 envs x 128 steps, 4 epochs). Only ``TrainConfig.precision`` differs between the runs.
 
-Run from the repository root (not collected by pytest)::
+Run from the repository root::
 
-    .venv/bin/python -m tests.rl.precision_curves --steps 15360 --out runs/precision_curves
+    .venv/bin/python tools/precision_curves.py --steps 15360 --out runs/precision_curves
 
 It prints the mean return of the last 5 updates per seed and writes ``curves.csv``.
 """
@@ -16,17 +16,19 @@ from __future__ import annotations
 
 import argparse
 import csv
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from drlth.config import load_dataclass
-from drlth.rl.config import TrainConfig
-from drlth.rl.trainer import Trainer, default_model_factory
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.rl.fakes
 
-from .fakes import fake_env_factory
+from drlth.config import load_dataclass  # noqa: E402
+from drlth.rl.config import TrainConfig  # noqa: E402
+from drlth.rl.trainer import Trainer, default_model_factory  # noqa: E402
+from tests.rl.fakes import fake_env_factory  # noqa: E402
 
 MODEL = {"name": "drlth", "feature_dim": 32, "fusion_hidden": 32, "latent_dim": 32}
 

@@ -5,9 +5,9 @@ away; frames encode the goal bearing and distance; 20-step limit) with ``TinyNet
 SB3 sees 6-frame stacks of the same env (:class:`StackedFakeVecEnv`), our PPO single
 frames. Same hyperparameters (the paper's, 4 envs x 128 steps, 4 epochs).
 
-Run from the repository root (not collected by pytest)::
+Run from the repository root::
 
-    .venv/bin/python -m tests.rl.sb3_curves --steps 30720 --out runs/sb3_curves
+    .venv/bin/python tools/sb3_curves.py --steps 30720 --out runs/sb3_curves
 
 It writes ``curves.csv`` (algo, seed, env steps, mean return of the episodes finished
 in each 512-step window) and ``docs/figures/train_vs_sb3_small.png``.
@@ -17,18 +17,20 @@ from __future__ import annotations
 
 import argparse
 import csv
+import sys
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
 
-from drlth.config import load_dataclass
-from drlth.history import FrameHistory
-from drlth.rl.config import TrainConfig
-from drlth.rl.trainer import Trainer
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.rl.fakes
 
-from .fakes import FakeNavVecEnv, TinyNet, fake_env_factory, tiny_model_factory
+from drlth.config import load_dataclass  # noqa: E402
+from drlth.history import FrameHistory  # noqa: E402
+from drlth.rl.config import TrainConfig  # noqa: E402
+from drlth.rl.trainer import Trainer  # noqa: E402
+from tests.rl.fakes import FakeNavVecEnv, TinyNet, fake_env_factory, tiny_model_factory  # noqa: E402
 
 T = 6
 MAX_STEPS = 20
