@@ -2,7 +2,8 @@
 # steps as the PPO short runs (40960, summed over the 8 envs): 2000 control steps of DWA
 # demonstrations for the imitation warm start + 38960 control steps of value learning, on
 # Town02 stage 1 (= the Task 1 layout), like the stage-1-only PPO short runs.
-# Run: python -m drlth.rl.rgl train configs/baselines/rgl_short.yaml --out runs/baselines/rgl_short
+# Run: drlth train configs/baselines/rgl_short.yaml --out runs/baselines/rgl_short
+algo: rgl
 seed: 0
 env_id: DRLTH/Town02-Stage1-v0
 num_envs: 8

@@ -2,7 +2,8 @@
 # demonstrations + 14000 control steps of value learning = 16000 env steps, i.e. 39 % of the
 # 40960 of the MMRL / ALVO short runs. The shared machine left this run about 7 env steps/s,
 # so rgl_short.yaml (the same-budget config, 40960 in all) could not finish in the session.
-# Run: python -m drlth.rl.rgl train configs/baselines/rgl_short_16k.yaml --out runs/baselines/rgl_short_16k
+# Run: drlth train configs/baselines/rgl_short_16k.yaml --out runs/baselines/rgl_short_16k
+algo: rgl
 seed: 0
 env_id: DRLTH/Town02-Stage1-v0
 num_envs: 8

@@ -2,7 +2,8 @@
 # (2M control steps of value learning, summed over the 8 envs), after an imitation warm start
 # on 4000 control steps of DWA demonstrations; stage 1 of the curriculum only (the RGL trainer
 # has no curriculum stage switch).
-# Run: python -m drlth.rl.rgl train configs/baselines/rgl_town02.yaml --out runs/rgl
+# Run: drlth train configs/baselines/rgl_town02.yaml --out runs/rgl
+algo: rgl
 seed: 0
 env_id: DRLTH/Town02-Stage1-v0
 num_envs: 8

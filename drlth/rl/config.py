@@ -177,6 +177,9 @@ class LogConfig:
 class TrainConfig:
     """A whole training run."""
 
+    algo: Literal["ppo"] = "ppo"
+    """The training algorithm (:mod:`drlth.rl.algorithms`): ``ppo`` for this config; an RGL
+    run's config (``algo: rgl``) is :class:`drlth.rl.rgl.config.RGLConfig`."""
     seed: int = 0
     """Seeds the env resets, the model init, action noise and minibatch order."""
     total_timesteps: int = 2_000_000
@@ -188,7 +191,8 @@ class TrainConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """Extra keyword arguments of drlth.envs.make_vec."""
     model: dict[str, Any] = field(default_factory=lambda: {"name": "drlth"})
-    """drlth.models.ModelConfig fields (loaded strictly when the model is built)."""
+    """drlth.models.ModelConfig fields, checked strictly when the config is loaded (keys,
+    types, ranges; ``drlth train`` also checks that the name is a registered model)."""
     init_weights: str | None = None
     """Directory of a network (``config.json`` + ``model.safetensors``, a trainer checkpoint or
     a run) whose weights start a new run, e.g. the behaviour-cloning warm start of
@@ -243,6 +247,12 @@ class TrainConfig:
     runs PPO alone on this config, as before the recipe existed."""
 
     def __post_init__(self) -> None:
+        if not isinstance(self.model, dict):
+            raise ConfigError(f"model must be a mapping of ModelConfig fields, got {self.model!r}")
+        from drlth.config import load_dataclass
+        from drlth.models.config import ModelConfig
+
+        load_dataclass(ModelConfig, self.model, "model")  # strict: a bad key is an error now
         if self.num_envs < 1 or self.total_timesteps < 1 or self.history < 1:
             raise ConfigError("num_envs, total_timesteps and history must be >= 1")
         if self.checkpoint_every < 1 or self.keep_checkpoints < 1:

@@ -122,8 +122,10 @@ class RGLValueLearningConfig:
 
 @dataclass(frozen=True)
 class RGLConfig:
-    """A whole RGL run."""
+    """A whole RGL run (``algo: rgl`` of a ``drlth train`` config)."""
 
+    algo: Literal["rgl"] = "rgl"
+    """The training algorithm (:mod:`drlth.rl.algorithms`)."""
     seed: int = 0
     """Seeds env resets, exploration and minibatch order."""
     env_id: str = "DRLTH/Town02-Stage1-v0"
