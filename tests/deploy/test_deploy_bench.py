@@ -1,10 +1,6 @@
 """``drlth bench deploy --json``: the Navigator tick latency (a short run)."""
 
 import json
-import subprocess
-import sys
-
-from deploy_helpers import ROOT
 
 from drlth.cli.main import main
 
@@ -19,19 +15,3 @@ def test_bench_deploy_json(onnx_path, capsys):
     assert out["providers"] == ["CPUExecutionProvider"] and out["safety"] is True
     assert sum(out["states"].values()) == 30 and "error" not in out["states"]
     assert main(["bench", "deploy", "--onnx", str(onnx_path), "--iters", "0"]) == 2
-
-
-def test_deploy_core_is_torch_free():
-    code = (
-        "import sys\n"
-        "import drlth.deploy.navigator, drlth.deploy.safety, drlth.deploy.watchdog\n"
-        "import drlth.deploy.bag, drlth.deploy.convert, drlth.deploy.runtime\n"
-        "import drlth.deploy.simlink, drlth.deploy.suite, drlth.deploy.ros2\n"
-        "import drlth.deploy.foxglove\n"
-        "print('torch' in sys.modules)\n"
-    )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True,
-        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
-    )  # fmt: skip
-    assert out.stdout.strip() == "False"

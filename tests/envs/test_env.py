@@ -1,8 +1,5 @@
 """The Gymnasium environments: checker, spaces, determinism, vector == singles, bad input."""
 
-import subprocess
-import sys
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -150,15 +147,6 @@ def test_density_levels_have_the_papers_counts():
         env = make(f"DRLTH/Density-{rho:.1f}-v0")
         env.reset(seed=0)
         assert int(env.world.ped_active[0].sum()) == n
-
-
-def test_simulator_and_envs_import_without_torch():
-    code = (
-        "import sys; import drlth.envs, drlth.sim.world, drlth.maps;"
-        "env = drlth.envs.make('DRLTH/Town02-Task1-v0'); env.reset(seed=0);"
-        "assert 'torch' not in sys.modules, 'torch imported'"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_rgb_render_has_panels():

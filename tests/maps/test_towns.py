@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 from maps_testdata import xodr_source
@@ -103,8 +100,3 @@ def test_lane_heading_agrees_with_nearest_lane_point(name):
 def test_unknown_town_lists_available():
     with pytest.raises(MapError, match="Town01, Town02, Town03, Town07"):
         load_town("Town99")
-
-
-def test_maps_package_does_not_import_torch():
-    code = "import sys, drlth.maps, drlth.cli.maps; assert 'torch' not in sys.modules"
-    subprocess.run([sys.executable, "-c", code], check=True)

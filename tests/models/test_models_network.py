@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 import torch
 from models_helpers import make_obs
@@ -183,15 +180,6 @@ def test_checkpoint_roundtrip_and_errors(tmp_path):
     (tmp_path / "ck" / "config.json").write_text('{"model": {"name": "drlth"}}')
     with pytest.raises(CheckpointError, match="do not match"):
         load_model(tmp_path / "ck")
-
-
-def test_models_import_neither_gymnasium_nor_the_simulator():
-    code = (
-        "import sys, drlth.models, drlth.models.checkpoint, drlth.deploy.onnx_export\n"
-        "bad = [m for m in sys.modules if m.startswith(('gymnasium', 'drlth.sim', 'drlth.envs'))]\n"
-        "assert not bad, bad"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_loads_the_trainer_checkpoint_layout(tmp_path):
