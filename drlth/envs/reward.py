@@ -12,7 +12,8 @@ r"""The DRL-TH reward, Eq. 2-10 of the paper, vectorised over environments.
   when :math:`|R_{d1}| > 0.9`.
 - Eq. 4: :math:`R_{d2} = \max(0, 6 - 12 d_g)`, paid once, on the step a target is
   reached, with :math:`d_g` the closest approach to the target point (below).
-- Eq. 5: :math:`R_{time} = -0.1` per decision step.
+- Eq. 5: :math:`R_{time} = -0.1` per decision step (a sentence of the paper; the LaTeX source
+  gives it no number, so its Eq. 5-9 are our 6-10: docs/DECISIONS.md, "Equation numbers").
 - Eq. 6: :math:`R_c = -10` on collision (leaving the road included).
 - Eq. 7: :math:`R_b = -0.1` per step while driving against the lane direction.
 - Eq. 8: :math:`R_v = 0.1 \max(0, v - 0.5)`.

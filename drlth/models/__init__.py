@@ -1,7 +1,7 @@
 """Policy networks (torch only): DRL-TH, its ablations DRL-T / DRL-H, and the shared parts.
 
-Paper to code (equation numbers as in DESIGN.md and issue 4; the LaTeX source in
-``shared/paper`` numbers each one lower):
+Paper to code (the project's equation numbers; the LaTeX source in ``shared/paper`` numbers
+each one lower, docs/DECISIONS.md "Equation numbers" maps all of them):
 
 ====================  ===================================================
 Eq. 11 (cosine edges) :func:`drlth.models.graph.cosine_adjacency`

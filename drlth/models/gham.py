@@ -1,7 +1,8 @@
 """GHAM: graph hierarchical abstraction module for multi-modal fusion (paper Sec. III-D, Eq. 16-25).
 
-Equation numbers follow the project's numbering (DESIGN.md, issue 4: TG-GAT is Eq. 11-15); the
-LaTeX source in ``shared/paper`` numbers each equation one lower.
+Equation numbers are the project's (docs/DECISIONS.md, "Equation numbers": our number, the
+LaTeX source's and the function of each); from R_time (our Eq. 5) on the LaTeX source in
+``shared/paper`` numbers each equation one lower, so GHAM's Eq. 16-25 are its 15-24.
 """
 
 from __future__ import annotations
