@@ -8,11 +8,20 @@ and a step gets several times slower than on one thread. Unless the user chose
 otherwise, OpenMP threads therefore wait passively (``OMP_WAIT_POLICY``). The
 variable is read when the OpenMP runtime loads, so it only reaches runtimes
 loaded after this import.
+
+The kernels' Numba cache entries also carry a digest of all of the package's kernel
+sources (:mod:`drlth.sim.kernel_cache`): Numba's own stamp covers a function's file only,
+so an edited callee in another file would leave its callers' cached machine code running
+the old callee.
 """
 
 import os
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from drlth.sim import kernel_cache  # noqa: E402  (after the OpenMP setting)
+
+kernel_cache.install()
 
 
 def set_numba_threads(n: int) -> int:

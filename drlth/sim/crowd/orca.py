@@ -403,11 +403,16 @@ def _obstacle_lines(
         rcy = inv_tho * (o_pt[e, ob2, 1] - py)
         cvx = rcx - lcx
         cvy = rcy - lcy
-        same = ob1 == ob2
+        cv_sq = cvx * cvx + cvy * cvy
+        # An edge shorter than float32 resolves at the agent's distance (a k-d tree cut
+        # next to a vertex, or a short input edge, near coordinate 0) has both ends at one
+        # point of velocity space: it is seen as that vertex, as RVO2's obstacle1 ==
+        # obstacle2 (RVO2 would divide 0 by 0 here).
+        same = ob1 == ob2 or cv_sq == _ZERO
         if same:
             t = _HALF
         else:
-            t = ((vx - lcx) * cvx + (vy - lcy) * cvy) / (cvx * cvx + cvy * cvy)
+            t = ((vx - lcx) * cvx + (vy - lcy) * cvy) / cv_sq
         t_left = (vx - lcx) * llx + (vy - lcy) * lly
         t_right = (vx - rcx) * rlx + (vy - rcy) * rly
 

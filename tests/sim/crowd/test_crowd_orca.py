@@ -333,3 +333,40 @@ def test_obstacle_query_skips_an_edge_of_zero_float32_length():
     )  # fmt: skip
     assert n == 1 and nb[0] == 2
     assert nb_d[0] == pytest.approx(0.25)
+
+
+def test_an_edge_below_float32_resolution_is_seen_as_its_vertex():
+    # A segment 1e-8 m long at the origin, seen from (5, -3): float32 rounds o - p to the
+    # same value at both of its ends, so in velocity space the cut-off segment between its
+    # ends has length 0 and RVO2's projection on it divides 0 by 0 (ZeroDivisionError
+    # before the fix in this serial call; the prange of orca_velocities, compiled
+    # differently, got a NaN there instead). Such edges come from a k-d tree cut next to a
+    # vertex, or from the input, near coordinate 0. The edge is its vertex (RVO2's
+    # obstacle1 == obstacle2): the ORCA line is that of a segment 1e-4 m long, which
+    # float32 resolves.
+    from drlth.sim.crowd.orca import _obstacle_lines, _obstacle_neighbors
+
+    f32 = np.float32
+    px, py, vx, vy, r = f32(5.0), f32(-3.0), f32(-1.2), f32(0.7), f32(0.3)  # towards it
+    inv_tho = f32(0.2)  # time_horizon_obst 5 s, max speed 1.5 m/s: range 7.8 m
+
+    def lines_of(length):
+        o = build_obstacles(polygons=[[np.array([[0.0, 0.0], [length, 0.0]], f32)]])
+        nb = np.zeros(8, np.int64)
+        nb_d = np.zeros(8, f32)
+        stack = np.zeros((16, 2), np.int64)
+        n_nb = _obstacle_neighbors(
+            0, px, py, f32(7.8**2), o.point, o.next, o.tree_edge, o.tree_left, o.tree_right,
+            int(o.count[0]), nb, nb_d, stack,
+        )  # fmt: skip
+        assert n_nb == 1 and nb[0] == 0  # the side facing the agent
+        lines = np.zeros((8, 4), f32)
+        n = _obstacle_lines(
+            0, px, py, vx, vy, r, inv_tho, o.point, o.direction, o.next, o.prev, o.convex,
+            nb, n_nb, lines,
+        )  # fmt: skip
+        return lines[:n]
+
+    tiny = lines_of(1e-8)
+    assert tiny.shape == (1, 4) and np.all(np.isfinite(tiny))
+    np.testing.assert_allclose(tiny, lines_of(1e-4), atol=1e-5)

@@ -1,0 +1,100 @@
+"""Numba cache entries of drlth's kernels that notice edits of the kernels they call.
+
+Numba's on-disk cache (``cache=True``) stamps a compiled function with the content of
+its own file only, yet the machine code it stores includes every kernel the function
+calls, from other files too. An edit of a callee, or a checkout that changes only the
+callee's file, leaves the caller's entry valid, and the caller keeps running the old
+callee. That happened: a worktree whose caches were compiled before the fix of ORCA's
+zero-length-edge division (commit 1d79ce2) was moved past the fix; ``physics.py`` had not
+changed, so the cached ``physics_step`` kept the old ORCA query and raised
+``ZeroDivisionError`` again, 87 minutes into a training run (the "second" crash of
+docs/TRAINING.md).
+
+:func:`install` (called when :mod:`drlth.sim` is imported) stamps every cache entry of a
+function defined under ``drlth/`` with its own file's hash and the digest of all of the
+package's kernel files (the ``.py`` files with an ``@njit`` decorator), so any edit of any
+kernel invalidates every entry and each kernel compiles once from the current sources.
+The digest is taken when :func:`install` runs, so entries written by a process that
+started before an edit carry the digest of the sources it runs and do not pass for the
+new ones either. Functions outside the package keep Numba's own stamps; with
+``NUMBA_CACHE_LOCATOR_CLASSES`` set, Numba's choice of locators is left alone.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+from pathlib import Path
+
+#: The drlth package directory.
+PACKAGE_ROOT = Path(__file__).resolve().parent.parent
+
+_DECORATOR = re.compile(rb"^[ \t]*@(numba\.)?njit\b", re.MULTILINE)
+_INSTALLED: dict[Path, str] = {}  # root -> the digest its entries carry
+
+
+def kernel_sources_digest(root: str | Path = PACKAGE_ROOT) -> str:
+    """Hex SHA-256 over the relative paths and contents of the ``.py`` files under ``root``
+    with an ``@njit`` decorator (the files that define Numba kernels)."""
+    root = Path(root)
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        if "__pycache__" in path.parts:
+            continue
+        data = path.read_bytes()
+        if _DECORATOR.search(data):
+            h.update(path.relative_to(root).as_posix().encode())
+            h.update(b"\0")
+            h.update(hashlib.sha256(data).digest())
+    return h.hexdigest()
+
+
+def _package_locators(root: Path, digest: str) -> list[type]:
+    """Numba's user-provided-dir and in-tree locators, restricted to files under ``root``,
+    whose source stamp also holds ``digest``."""
+    from numba.core import caching
+
+    prefix = str(root) + os.sep
+
+    def inside(py_file: str) -> bool:
+        return os.path.realpath(py_file).startswith(prefix)
+
+    class PackageUserProvidedCacheLocator(caching.UserProvidedCacheLocator):
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            return super().from_function(py_func, py_file) if inside(py_file) else None
+
+        def get_source_stamp(self):
+            return super().get_source_stamp(), digest
+
+    class PackageInTreeCacheLocator(caching.InTreeCacheLocator):
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            return super().from_function(py_func, py_file) if inside(py_file) else None
+
+        def get_source_stamp(self):
+            return super().get_source_stamp(), digest
+
+    return [PackageUserProvidedCacheLocator, PackageInTreeCacheLocator]
+
+
+def install(root: str | Path = PACKAGE_ROOT) -> str | None:
+    """Stamp the Numba cache entries of the functions defined under ``root`` (default: the
+    drlth package) with the digest of its kernel sources (module docstring). Takes effect
+    for the functions decorated after the first call; later calls change nothing. Returns
+    the digest the entries carry, or None when this Numba has no locator list to extend
+    (nothing changes then)."""
+    from numba.core import caching
+
+    root = Path(root).resolve()
+    if root in _INSTALLED:
+        return _INSTALLED[root]
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    classes = getattr(impl, "_locator_classes", None)
+    if not isinstance(classes, list):
+        return None
+    digest = kernel_sources_digest(root)
+    classes[0:0] = _package_locators(root, digest)
+    _INSTALLED[root] = digest
+    return digest
