@@ -106,7 +106,9 @@ def test_its_gradient_moves_the_mean_towards_the_teacher():
     )
 
 
-def test_trainer_decays_the_coefficient_and_stops_labelling(tmp_path):
+def _imitation_trainer(tmp_path, **ppo):
+    """A tiny-model trainer on the fake env with the imitation term (``ppo`` overrides) and
+    the list that collects its teachers."""
     cfg = load_dataclass(
         TrainConfig,
         {
@@ -119,7 +121,7 @@ def test_trainer_decays_the_coefficient_and_stops_labelling(tmp_path):
                 "n_epochs": 1,
                 "imitation_coef": 2.0,
                 "imitation_decay": 0.5,
-                "learning_rate": 1e-3,
+                **ppo,
             },
             "model": {"name": "tiny"},
             "curriculum": {"min_steps": 10**9},
@@ -139,6 +141,11 @@ def test_trainer_decays_the_coefficient_and_stops_labelling(tmp_path):
         model_factory=tiny_model_factory,
         teacher_factory=factory,
     )
+    return tr, teachers
+
+
+def test_trainer_decays_the_coefficient_and_stops_labelling(tmp_path):
+    tr, teachers = _imitation_trainer(tmp_path, learning_rate=1e-3)
     rows = [tr.train_update() for _ in range(8)]
     tr.close()
     coefs = [r["imitation_coef"] for r in rows]
@@ -152,38 +159,7 @@ def test_trainer_decays_the_coefficient_and_stops_labelling(tmp_path):
 
 
 def test_trainer_holds_the_coefficient_at_its_floor(tmp_path):
-    cfg = load_dataclass(
-        TrainConfig,
-        {
-            "num_envs": 2,
-            "total_timesteps": 64 * 8,
-            "ppo": {
-                "n_steps": 32,
-                "chunk_len": 16,
-                "minibatch_size": 32,
-                "n_epochs": 1,
-                "imitation_coef": 2.0,
-                "imitation_decay": 0.5,
-                "imitation_min": 0.3,
-            },
-            "model": {"name": "tiny"},
-            "curriculum": {"min_steps": 10**9},
-            "log": {"progress_bar": False, "tensorboard": False},
-        },
-    )
-    teachers = []
-
-    def factory(env):
-        teachers.append(ConstantTeacher(env))
-        return teachers[-1]
-
-    tr = Trainer.create(
-        cfg,
-        tmp_path / "r",
-        env_factory=fake_env_factory,
-        model_factory=tiny_model_factory,
-        teacher_factory=factory,
-    )
+    tr, teachers = _imitation_trainer(tmp_path, imitation_min=0.3)
     rows = [tr.train_update() for _ in range(10)]
     tr.close()
     # 2, 1, 0.5, then the floor for good (past the 1 % cut-off that would end the term)
