@@ -1,23 +1,45 @@
-# PPO from scratch on Town02 (no warm start): the first attempt of docs/TRAINING.md, which
-# did not leave the "drive off the road" regime within its budget on a shared 2-core CPU.
-# Run: drlth train configs/drlth_town02_scratch.yaml --out runs/drlth-town02-scratch
+# PPO from scratch on Town02 (no teacher, no warm start): issue 13's "from scratch" check,
+# SR >= 0.5 on Town02 Task 1 within 3 M env steps. The paper's PPO hyperparameters (Sec.
+# IV-A) with the training fixes of issue 13 on (return normalisation, per-action std,
+# validation promotion; docs/TRAINING.md). Values marked "decision" are not given by the
+# paper. At 250-400 env steps/s on one core of the project's CPU, 3 M steps take 2-3.5 h:
+# run it, then resume it across sessions.
+# Run:    drlth train configs/drlth_town02_scratch.yaml --out runs/scratch-s0
+# Resume: drlth train configs/drlth_town02_scratch.yaml --resume runs/scratch-s0
 seed: 0
-total_timesteps: 400000
+total_timesteps: 3000000
 num_envs: 8
-history: 6
+history: 6                      # frames t-5..t (paper)
+init_log_std: [-1.0, -1.0]      # decision: std 0.37 on v and w (default 0.61 left the road sooner)
 model:
   name: drlth
-  log_std_init: -1.0            # decision: std 0.37 (default 0.61 left the road sooner)
 ppo:
-  learning_rate: 3.0e-4         # decision: paper 1e-4, raised for the budget
-  n_steps: 128
-  n_epochs: 4
-  chunk_len: 32
+  learning_rate: 1.0e-4         # paper
+  gamma: 0.99                   # paper
+  gae_lambda: 0.95              # paper
+  minibatch_size: 256           # paper
+  ent_coef: 0.01                # paper
+  clip_range: 0.1               # paper
+  n_steps: 256                  # decision: 8 x 256 = 2048 samples per update
+  n_epochs: 4                   # decision
+  chunk_len: 32                 # decision
+  vf_coef: 0.5                  # decision (SB3 default)
+  max_grad_norm: 0.5            # decision (SB3 default)
+  normalize_returns: true       # decision (issue 13)
+  normalize_advantage: true
 curriculum:
   stages: [DRLTH/Town02-Stage1-v0, DRLTH/Town02-Stage2-v0]
+  promote_on: validation        # deterministic SR on validation seeds 990,000+
   promote_sr: 0.8
-  window: 50
+  validation_episodes: 20
+  validation_every: 20          # decision: every 41k env steps
   min_steps: 200000
-checkpoint_every: 5
-torch_threads: 1
+checkpoint_every: 10
+keep_checkpoints: 3
+torch_threads: 1                # measured: 1 thread beats 2 on a shared 2-core CPU
 collect_threads: 1
+precision: bf16                 # decision: bf16 encoders learned as fp32 did (tools/precision_curves.py), 1.6x faster
+log:
+  csv: true
+  tensorboard: true
+  progress_bar: true
