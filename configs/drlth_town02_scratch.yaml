@@ -38,7 +38,7 @@ checkpoint_every: 10
 keep_checkpoints: 3
 torch_threads: 1                # measured: 1 thread beats 2 on a shared 2-core CPU
 collect_threads: 1
-precision: bf16                 # decision: bf16 encoders learned as fp32 did (tools/precision_curves.py), 1.6x faster
+precision: fp32                 # decision: this CPU (AVX2, no AVX-512 BF16) ran bf16 at 14-16 env steps/s
 log:
   csv: true
   tensorboard: true
