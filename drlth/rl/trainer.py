@@ -173,6 +173,7 @@ class Trainer:
         self.warmup_left = 0  # critic warm-up updates still to run
         self.rescale_critic = False  # divide the critic by the return scale after a rollout
         self.episodes = 0
+        self.best_val: dict[int, float] = {}  # stage -> best validation SR so far
         self.env = None
         self.state: RolloutState | None = None
         self.storage: FrameRolloutStorage | None = None
@@ -381,6 +382,7 @@ class Trainer:
         if self.curriculum.needs_validation():
             val_sr = self.validate().success_rate
             self.curriculum.record_validation(val_sr)
+            self._keep_best(val_sr, stage, env_id)
         row = self._row(own, stats, steps / elapsed, stage, env_id)
         retained = [e for e in episodes if e.env < n1]
         row["sr_task1"] = (
@@ -481,6 +483,46 @@ class Trainer:
             if bar is not None:
                 bar.close()
 
+    def _keep_best(self, val_sr: float, stage: int, env_id: str) -> None:
+        """Write the model to ``RUN/best_stage<k>/`` (k = stage + 1) when ``val_sr`` is at least
+        the stage's best so far (ties: the later), with a ``selection.json``; a
+        ``drlth eval --checkpoint`` directory, critic in raw-return units."""
+        if not np.isfinite(val_sr) or val_sr < self.best_val.get(stage, -1.0):
+            return
+        if not hasattr(self.model, "cfg"):  # not a drlth model: nothing to write it from
+            return
+        import copy
+        import json
+        import shutil
+
+        from drlth.models.checkpoint import save_model
+
+        self.best_val[stage] = float(val_sr)
+        m = copy.deepcopy(self.model).cpu()
+        scale = self.normalizer.scale if self.normalizer is not None else 1.0
+        if scale != 1.0:
+            with torch.no_grad():
+                for p in value_parameters(m):
+                    p.mul_(scale)
+        dst = self.run_dir / f"best_stage{stage + 1}"
+        tmp = dst.with_name(f".{dst.name}.tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        save_model(m, tmp)
+        cur = self.curriculum.cfg
+        doc = {
+            "val_sr": float(val_sr),
+            "stage": stage + 1,
+            "env_id": env_id,
+            "update": self.updates,
+            "global_step": self.global_step,
+            "episodes": cur.validation_episodes,
+            "first_seed": int(tuning_seeds(1, cur.validation_seed_offset)[0]),
+        }
+        (tmp / "selection.json").write_text(json.dumps(doc, indent=2) + "\n")
+        if dst.exists():
+            shutil.rmtree(dst)
+        tmp.rename(dst)
+
     # ------------------------------------------------------------ checkpoints
     def save(self) -> Path:
         """Write a checkpoint of the current state (between rollouts)."""
@@ -519,6 +561,7 @@ class Trainer:
             "env_state": env_state,
             "return_norm": return_norm,
             "warmup_left": self.warmup_left,
+            "best_val": {str(k): v for k, v in self.best_val.items()},
             "rescale_critic": self.rescale_critic,
             "hist_dtype": str(st.fr_hist.window.dtype) if st.fr_hist.window is not None else None,
         }
@@ -544,6 +587,7 @@ class Trainer:
             self.updates = int(s["updates"])
             self.episodes = int(s["episodes"])
             self.warmup_left = int(s.get("warmup_left", 0))
+            self.best_val = {int(k): float(v) for k, v in (s.get("best_val") or {}).items()}
             self.rescale_critic = bool(s.get("rescale_critic", False))
             if self.normalizer is not None and s.get("return_norm") is not None:
                 self.normalizer.load_state_dict(s["return_norm"], a["return_norm_ret"])

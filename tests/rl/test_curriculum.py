@@ -1,6 +1,7 @@
 """The curriculum switch: validation-based promotion, retained Task 1 envs, critic warm-up."""
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -235,3 +236,61 @@ def test_a_cloned_critic_is_rescaled_to_normalised_returns_once(tmp_path):
     tr.train_update()  # only once
     torch.testing.assert_close(tr.model.head.critic.weight, w0 / scale, rtol=1e-4, atol=1e-7)
     tr.close()
+
+
+def test_validated_models_are_kept_as_best_stage1(tmp_path):
+    cfg = _cfg(model=SMALL, curriculum={"min_steps": 128, "promote_sr": 1.0})
+    tr = Trainer.create(
+        cfg, tmp_path / "r", env_factory=fake_env_factory, model_factory=default_model_factory
+    )
+    rows = [tr.train_update() for _ in range(4)]
+    tr.close()
+    vals = [(r["val_sr"], r["update"]) for r in rows if not np.isnan(r["val_sr"])]
+    assert [u for _, u in vals] == [1, 3]  # min_steps met at update 1, then every 2
+    top = max(v for v, _ in vals)
+    last_top = max(u for v, u in vals if v == top)  # ties: the later
+    best = tmp_path / "r" / "best_stage1"
+    sel = json.loads((best / "selection.json").read_text())
+    assert (sel["val_sr"], sel["update"], sel["stage"]) == (top, last_top, 1)
+    assert sel["first_seed"] == 990_000 and sel["episodes"] == 8
+    from drlth.policies import load_policy
+
+    assert load_policy(best) is not None  # an eval checkpoint
+
+
+def test_best_model_is_replaced_only_by_an_equal_or_better_validation(tmp_path):
+    from drlth.models.checkpoint import load_model
+
+    tr = Trainer.create(
+        _cfg(model=SMALL),
+        tmp_path / "r",
+        env_factory=fake_env_factory,
+        model_factory=default_model_factory,
+    )
+    best = tmp_path / "r" / "best_stage1"
+
+    def actor_weights():
+        return {k: v.clone() for k, v in tr.model.state_dict().items() if "critic" not in k}
+
+    tr._keep_best(0.5, 0, STAGES[0])
+    kept = actor_weights()
+    with torch.no_grad():
+        for p in tr.model.parameters():
+            p.add_(1.0)
+    tr._keep_best(0.25, 0, STAGES[0])  # worse: the 0.5 model stays
+    assert json.loads((best / "selection.json").read_text())["val_sr"] == 0.5
+    saved = load_model(best).state_dict()
+    assert all(torch.equal(saved[k], v) for k, v in kept.items())
+    tr._keep_best(0.5, 0, STAGES[0])  # a tie: the later model
+    saved = load_model(best).state_dict()
+    assert all(torch.equal(saved[k], v) for k, v in actor_weights().items())
+    tr._keep_best(float("nan"), 0, STAGES[0])  # no validation: nothing changes
+    assert json.loads((best / "selection.json").read_text())["val_sr"] == 0.5
+    assert tr.best_val == {0: 0.5}
+    tr.save()
+    tr.close()
+    res = Trainer.resume(
+        tmp_path / "r", env_factory=fake_env_factory, model_factory=default_model_factory
+    )
+    assert res.best_val == {0: 0.5}  # a resumed run keeps the bar
+    res.close()
