@@ -61,6 +61,7 @@ TORCH_FREE = (
     "drlth.sim",
     "drlth.envs",
     "drlth.planners",
+    "drlth.perception.data",
 )
 #: Packages that import torch only inside functions (never when they are imported).
 TORCH_LAZY = ("drlth.checkpoint", "drlth.history", "drlth.policies")
@@ -88,6 +89,7 @@ RUNTIME: dict[str, tuple[str, tuple[str, ...]]] = {
         "drlth.policies.make_policy('dwa')\n",
         ("torch",),
     ),
+    "perception-data-formats": ("import drlth.perception.data\n", ("torch",)),
     "models-and-onnx-export": (
         "import drlth.models, drlth.models.checkpoint, drlth.deploy.onnx_export\n",
         ("gymnasium", "drlth.sim", "drlth.envs", "drlth.maps"),

@@ -8,33 +8,44 @@ teacher, and its BEV map from LiDAR points with CADNet. This package holds the n
   extra), built from a config; a user's weights load from a local folder only;
 * :mod:`.distill` - cross-entropy on labelled pixels + T^2 KL(teacher || student);
 * :mod:`.bevnet` - our CADNet stand-in: per-point MLP, scatter-max onto the BEV grid, U-Net;
-* :mod:`.export` - ONNX export; :mod:`.checkpoint` - safetensors + JSON checkpoints.
+* :mod:`.export` - ONNX export; :mod:`.checkpoint` - safetensors + JSON checkpoints;
+* :mod:`.data` - Cityscapes- and SemanticKITTI-format folders (torch-free);
+* :mod:`.train` - the training loops and the evaluation (mIoU); :mod:`.metrics` - mIoU.
 
-Nothing here is trained yet, and nothing is wired into the env or the CLI (docs/PERCEPTION.md).
+The names below are imported on first use (PEP 562), so that ``drlth.perception.data`` can be
+used without torch.
 """
 
-from drlth.perception.bevnet import BevNet, BevNetConfig, pad_point_clouds
-from drlth.perception.distill import DistillConfig, DistillLoss, distillation_loss
-from drlth.perception.erfnet import ERFNet, ERFNetConfig, count_parameters
-from drlth.perception.segformer import (
-    MissingExtraError,
-    SegformerTeacher,
-    SegformerTeacherConfig,
-    load_local_segformer,
-)
+from __future__ import annotations
 
-__all__ = [
-    "BevNet",
-    "BevNetConfig",
-    "DistillConfig",
-    "DistillLoss",
-    "ERFNet",
-    "ERFNetConfig",
-    "MissingExtraError",
-    "SegformerTeacher",
-    "SegformerTeacherConfig",
-    "count_parameters",
-    "distillation_loss",
-    "load_local_segformer",
-    "pad_point_clouds",
-]
+import importlib
+from typing import Any
+
+#: public name -> the module that defines it.
+_EXPORTS = {
+    "BevNet": "bevnet",
+    "BevNetConfig": "bevnet",
+    "pad_point_clouds": "bevnet",
+    "DistillConfig": "distill",
+    "DistillLoss": "distill",
+    "distillation_loss": "distill",
+    "ERFNet": "erfnet",
+    "ERFNetConfig": "erfnet",
+    "count_parameters": "erfnet",
+    "MissingExtraError": "segformer",
+    "SegformerTeacher": "segformer",
+    "SegformerTeacherConfig": "segformer",
+    "load_local_segformer": "segformer",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"drlth.perception.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'drlth.perception' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])
