@@ -48,9 +48,10 @@ def save_network(
     optimizer_state: dict[str, Any] | None = None,
     state: dict[str, Any] | None = None,
     keep: int | None = None,
+    arrays: dict[str, Any] | None = None,
 ) -> Path:
-    """Write ``model`` (and optionally its optimizer and JSON-able trainer ``state``) as the
-    checkpoint ``root/name``; returns its directory."""
+    """Write ``model`` (and optionally its optimizer, JSON-able trainer ``state`` and numpy
+    ``arrays`` such as RNG states) as the checkpoint ``root/name``; returns its directory."""
     doc = dict(state or {})
     doc.update(algo=ALGO, network=network_name(model), config=to_dict(model.cfg))
     return save_checkpoint(
@@ -58,7 +59,7 @@ def save_network(
         name,
         model.state_dict(),
         optimizer_state or {"state": {}, "param_groups": []},
-        {},
+        arrays or {},
         doc,
         keep=keep,
     )
