@@ -34,6 +34,16 @@ def _no_env(*a, **k):
         (["export", "--model", "drlth", "--out", "{t}/model.bin"], "must end in one of .onnx"),
         (["train", "configs/recipe_tiny.yaml", "--out", "{b}"], "is a file"),
         (["train", "configs/recipe_tiny.yaml", "--out", "{b}/run"], "is a file"),
+        (["perception", "train-bev", "configs/perception/bev.yaml", "--out", "{b}"], "is a file"),
+        (
+            ["perception", "train-student", "configs/perception/student.yaml", "--out", "{b}/r"],
+            "is a file",
+        ),
+        (
+            ["perception", "eval", "--checkpoint", "{t}", "--data", "{t}", "--out", "{t}/m.csv"],
+            "must end in one of .json",
+        ),
+        (["perception", "export", "--checkpoint", "{t}", "--out", "{t}/m.onnx/"], "is a folder"),
     ],
 )
 def test_bad_out_is_a_one_line_error_before_any_work(

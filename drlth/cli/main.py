@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "drlth.cli.compare",
     "drlth.cli.bench",
     "drlth.cli.export",
+    "drlth.cli.perception",
     "drlth.cli.deploy",
 )
 
