@@ -151,6 +151,23 @@ def point_cells(
     return flat, (i + 0.5) - u, (j + 0.5) - v
 
 
+class _ScatterND(torch.autograd.Function):
+    """``data`` with each row ``updates[k]`` reduced (``max`` or ``add``) into row
+    ``index[k, 0]``; exports as ONNX ``ScatterND`` (opset 18 for ``max``). Export only: it has
+    no backward. Shapes: ``data [M, ...]``, ``index [N, 1]`` int64, ``updates [N, ...]``."""
+
+    @staticmethod
+    def forward(ctx, data, index, updates, reduction: str):  # noqa: D102
+        out = data.clone()
+        if reduction == "max":
+            return out.index_reduce_(0, index[:, 0], updates, "amax", include_self=True)
+        return out.index_add_(0, index[:, 0], updates)
+
+    @staticmethod
+    def symbolic(g, data, index, updates, reduction: str):  # noqa: D102
+        return g.op("ScatterND", data, index, updates, reduction_s=reduction)
+
+
 def scatter_max(
     feats: torch.Tensor, flat: torch.Tensor, n_cells: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -164,19 +181,27 @@ def scatter_max(
     offset = torch.arange(b, device=flat.device).view(b, 1) * (n_cells + 1)
     idx = (flat + offset).reshape(b * p)  # [B*P] into the [B*(n_cells+1)] flat grid
     grid = feats.new_zeros(b * (n_cells + 1), c)
-    # ONNX's ScatterElements cannot leave out the initial value; with feats >= 0 and a zero
-    # grid, max(0, max feats) is max feats, so the exported graph includes it (same result).
-    include_self = torch.onnx.is_in_onnx_export()
-    grid = grid.scatter_reduce(
-        0,
-        idx.view(-1, 1).expand(-1, c),
-        feats.reshape(b * p, c),
-        reduce="amax",
-        include_self=include_self,
-    )
-    # scatter_add, not index_add: the ONNX exporter turns index_add into a plain scatter,
-    # which keeps one of several points of a cell instead of their sum.
-    count = feats.new_zeros(b * (n_cells + 1)).scatter_add(0, idx, feats.new_ones(b * p))
+    ones = feats.new_ones(b * p)
+    if torch.onnx.is_in_onnx_export():
+        # Exported as ONNX ScatterND (one index per point, a row of C features each): ONNX
+        # Runtime's ScatterElements, which scatter_reduce exports to, loops over all B*P*C
+        # elements behind an If that copies them, and was 40x slower on a 28,800-point scan
+        # (docs/PERCEPTION.md, "Latency"). ScatterND cannot leave out the initial value; with
+        # feats >= 0 and a zero grid, max(0, max feats) is max feats: the same result.
+        col = idx.view(-1, 1)  # [B*P, 1]
+        grid = _ScatterND.apply(grid, col, feats.reshape(b * p, c), "max")
+        count = _ScatterND.apply(feats.new_zeros(b * (n_cells + 1)), col, ones, "add")
+    else:
+        grid = grid.scatter_reduce(
+            0,
+            idx.view(-1, 1).expand(-1, c),
+            feats.reshape(b * p, c),
+            reduce="amax",
+            include_self=False,
+        )
+        # scatter_add, not index_add: the ONNX exporter turns index_add into a plain
+        # scatter, which keeps one of several points of a cell instead of their sum.
+        count = feats.new_zeros(b * (n_cells + 1)).scatter_add(0, idx, ones)
     grid = grid.view(b, n_cells + 1, c)[:, :n_cells]  # [B, S*S, C]
     count = count.view(b, n_cells + 1)[:, :n_cells]  # [B, S*S]
     return grid, count

@@ -3,11 +3,13 @@
 * ERFNet: input ``image`` float [B, 3, Y, X] in [0, 1], output ``logits`` [B, C, Y, X];
   opset 17, like the policy export (:mod:`drlth.deploy.onnx_export`).
 * BEV network: inputs ``points`` float [B, P, F] and ``mask`` bool [B, P] (dynamic B and P),
-  output ``logits`` [B, 1, S, S]. *Decision*: opset 18, the first whose ``ScatterElements``
-  has ``reduction="max"``; the exporter writes that attribute at opset 17 too, which the
-  ONNX spec does not define there. The exported scatter includes the zero grid in the max
-  (ONNX cannot leave it out), which is the same result because the point features are
-  ``>= 0`` (:func:`drlth.perception.bevnet.scatter_max`).
+  output ``logits`` [B, 1, S, S]. *Decision*: opset 18, the first whose ``ScatterND`` has
+  ``reduction="max"``. The scatter-max and the point count are exported as ``ScatterND``
+  (one index per point, a row of features each), not as the ``ScatterElements`` that
+  ``scatter_reduce`` gives: ONNX Runtime ran that one 40x slower on a 28,800-point scan. The
+  exported scatter includes the zero grid in the max (ONNX cannot leave it out), which is
+  the same result because the point features are ``>= 0``
+  (:func:`drlth.perception.bevnet.scatter_max`).
 
 The input checks of the networks (shapes, NaN) are Python and are not in the graph.
 """

@@ -68,7 +68,7 @@ def test_bevnet_onnx_equals_pytorch():
 
     def scatters(graph):
         for node in graph.node:
-            if node.op_type == "ScatterElements":
+            if node.op_type == "ScatterND":  # not ScatterElements: 40x slower in ORT
                 yield {a.name: a.s for a in node.attribute if a.name == "reduction"}
             for a in node.attribute:
                 if a.type == onnx.AttributeProto.GRAPH:
