@@ -45,6 +45,9 @@ class ModelConfig:
     weights. A checkpoint config without this key is an old one and loads as ``scalar``."""
     fusion_hidden: int = 256
     """Width of the MLP [F_rl, F_r^t, F_l^t] -> F'_rl (*decision*)."""
+    encoder_channels: tuple[int, int, int] = (16, 32, 32)
+    """Output channels of the three convolutions of R-CNN and L-CNN (*decision*: the paper
+    gives no widths; chosen by time to competence, docs/TRAINING.md)."""
     goal_embed: int = 32
     """Width of the goal FC layer (*decision*)."""
     velocity_embed: int = 32
@@ -72,6 +75,8 @@ class ModelConfig:
         for key in ("feature_dim", "gat_heads", "clusters", "fusion_hidden", "goal_embed"):
             if getattr(self, key) < 1:
                 bad(key, "must be a positive integer")
+        if len(self.encoder_channels) != 3 or any(int(c) < 1 for c in self.encoder_channels):
+            bad("encoder_channels", "must be three positive integers")
         if self.velocity_embed < 1 or self.latent_dim < 1:
             bad("latent_dim", "latent_dim and velocity_embed must be positive")
         if self.feature_dim % self.gat_heads:

@@ -91,22 +91,23 @@ def _channels_last(conv: nn.Sequential) -> nn.Sequential:
 class FPVEncoder(_Encoder):
     """R-CNN: FPV traversability mask [N, 84, 84] -> F_r [N, F].
 
-    Shapes: input [N, 84, 84]; conv maps [N, 16, 20, 20] -> [N, 32, 9, 9] -> [N, 32, 7, 7];
-    output [N, F].
+    Shapes: input [N, 84, 84]; conv maps (default ``channels``) [N, 16, 20, 20] ->
+    [N, 32, 9, 9] -> [N, 32, 7, 7]; output [N, F].
     """
 
-    def __init__(self, feature_dim: int = 256) -> None:
+    def __init__(self, feature_dim: int = 256, channels: tuple[int, int, int] = (16, 32, 32)):
         super().__init__()
+        c1, c2, c3 = (int(c) for c in channels)
         self.conv = nn.Sequential(
-            nn.Conv2d(1, 16, kernel_size=8, stride=4),
+            nn.Conv2d(1, c1, kernel_size=8, stride=4),
             nn.ReLU(inplace=True),
-            nn.Conv2d(16, 32, kernel_size=4, stride=2),
+            nn.Conv2d(c1, c2, kernel_size=4, stride=2),
             nn.ReLU(inplace=True),
-            nn.Conv2d(32, 32, kernel_size=3, stride=1),
+            nn.Conv2d(c2, c3, kernel_size=3, stride=1),
             nn.ReLU(inplace=True),
         )
         _channels_last(self.conv)
-        self.fc = nn.Linear(32 * 7 * 7, feature_dim)
+        self.fc = nn.Linear(c3 * 7 * 7, feature_dim)
 
     def forward(self, fpv: torch.Tensor) -> torch.Tensor:
         """:param fpv: [N, 84, 84] mask. :returns: [N, F]."""
@@ -116,22 +117,23 @@ class FPVEncoder(_Encoder):
 class BEVEncoder(_Encoder):
     """L-CNN: BEV traversability map [N, 64, 64] -> F_l [N, F].
 
-    Shapes: input [N, 64, 64]; conv maps [N, 16, 32, 32] -> [N, 32, 16, 16] -> [N, 32, 8, 8];
-    output [N, F].
+    Shapes: input [N, 64, 64]; conv maps (default ``channels``) [N, 16, 32, 32] ->
+    [N, 32, 16, 16] -> [N, 32, 8, 8]; output [N, F].
     """
 
-    def __init__(self, feature_dim: int = 256) -> None:
+    def __init__(self, feature_dim: int = 256, channels: tuple[int, int, int] = (16, 32, 32)):
         super().__init__()
+        c1, c2, c3 = (int(c) for c in channels)
         self.conv = nn.Sequential(
-            nn.Conv2d(1, 16, kernel_size=5, stride=2, padding=2),
+            nn.Conv2d(1, c1, kernel_size=5, stride=2, padding=2),
             nn.ReLU(inplace=True),
-            nn.Conv2d(16, 32, kernel_size=3, stride=2, padding=1),
+            nn.Conv2d(c1, c2, kernel_size=3, stride=2, padding=1),
             nn.ReLU(inplace=True),
-            nn.Conv2d(32, 32, kernel_size=3, stride=2, padding=1),
+            nn.Conv2d(c2, c3, kernel_size=3, stride=2, padding=1),
             nn.ReLU(inplace=True),
         )
         _channels_last(self.conv)
-        self.fc = nn.Linear(32 * 8 * 8, feature_dim)
+        self.fc = nn.Linear(c3 * 8 * 8, feature_dim)
 
     def forward(self, bev: torch.Tensor) -> torch.Tensor:
         """:param bev: [N, 64, 64] mask. :returns: [N, F]."""

@@ -55,8 +55,8 @@ class DRLTH(nn.Module):
         super().__init__()
         self.cfg = cfg
         f = cfg.feature_dim
-        self.fpv_encoder = FPVEncoder(f)  # R-CNN
-        self.bev_encoder = BEVEncoder(f)  # L-CNN
+        self.fpv_encoder = FPVEncoder(f, cfg.encoder_channels)  # R-CNN
+        self.bev_encoder = BEVEncoder(f, cfg.encoder_channels)  # L-CNN
         self.temporal_fpv = self.make_temporal(cfg)
         self.temporal_bev = self.make_temporal(cfg)
         self.fusion = self.make_fusion(cfg)

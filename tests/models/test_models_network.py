@@ -222,3 +222,42 @@ def test_forward_indexed_equals_gathered_windows(name, gen):
         assert (x is None) == (y is None)
         if x is not None:
             torch.testing.assert_close(x, y, atol=1e-5, rtol=1e-4)
+
+
+@pytest.mark.parametrize("name", ("drlth", "drl-t"))
+def test_encoder_channels_set_the_cnn_widths_and_survive_a_checkpoint(name, tmp_path):
+    from drlth.models.checkpoint import load_model, save_model
+
+    narrow = seeded(name, encoder_channels=(8, 12, 4)).eval()
+    default = seeded(name).eval()
+    convs = [m for m in narrow.bev_encoder.conv if isinstance(m, torch.nn.Conv2d)]
+    assert [c.out_channels for c in convs] == [8, 12, 4]
+    assert narrow.bev_encoder.fc.in_features == 4 * 8 * 8
+    assert [m.out_channels for m in default.bev_encoder.conv if hasattr(m, "out_channels")] == [
+        16, 32, 32,
+    ]  # fmt: skip
+    n = sum(p.numel() for p in narrow.parameters())
+    assert n < sum(p.numel() for p in default.parameters())
+    obs = make_obs(3, b=2)
+    with torch.no_grad():
+        out = narrow(obs)
+    assert out.mean.shape == (2, 2) and torch.isfinite(out.mean).all()
+    save_model(narrow, tmp_path / "ck")
+    loaded = load_model(tmp_path / "ck")
+    assert loaded.cfg.encoder_channels == (8, 12, 4)
+    with torch.no_grad():
+        torch.testing.assert_close(loaded(obs).mean, out.mean, atol=0, rtol=0)
+
+
+@pytest.mark.parametrize("name,history", [("mmrl", 1), ("alvo", 6)])
+def test_baselines_take_the_encoder_channels(name, history):
+    model = seeded(name, history=history, encoder_channels=(8, 12, 4))
+    convs = [m for m in model.bev_encoder.conv if isinstance(m, torch.nn.Conv2d)]
+    assert [c.out_channels for c in convs] == [8, 12, 4]
+
+
+def test_encoder_channels_are_checked():
+    with pytest.raises(ConfigError, match="encoder_channels"):
+        ModelConfig(encoder_channels=(16, 0, 32))
+    with pytest.raises(ConfigError, match="encoder_channels"):
+        load_dataclass(ModelConfig, {"name": "drlth", "encoder_channels": [16, 32]})

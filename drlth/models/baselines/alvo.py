@@ -41,7 +41,7 @@ class ALVO(nn.Module):
         super().__init__()
         self.cfg = cfg
         f = cfg.feature_dim
-        self.bev_encoder = BEVEncoder(f)
+        self.bev_encoder = BEVEncoder(f, cfg.encoder_channels)
         self.temporal_bev = TGGAT(
             in_dim=f,
             heads=cfg.gat_heads,

@@ -51,8 +51,8 @@ class MMRL(nn.Module):
             )
         self.cfg = cfg
         f = cfg.feature_dim
-        self.fpv_encoder = FPVEncoder(f)
-        self.bev_encoder = BEVEncoder(f)
+        self.fpv_encoder = FPVEncoder(f, cfg.encoder_channels)
+        self.bev_encoder = BEVEncoder(f, cfg.encoder_channels)
         self.head = ActorCriticHead.from_config(cfg, context_dim=2 * f)
         self.log_std = nn.Parameter(log_std_tensor(cfg.log_std_init))
 
