@@ -29,11 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from drlth.deploy import convert
-from drlth.deploy.config import TOPIC_TYPES, RobotConfig
+from drlth.deploy.config import TOPIC_TYPES, RobotConfig, input_keys
 from drlth.errors import ConfigError, SensorDataError
 
-#: Inputs a replay needs (Topics keys); ``scan`` only with the safety layer on.
-NEEDED = ("fpv_mask", "bev_map", "odom", "goal")
 AGENTS_TOPIC = "/drlth/agents"
 
 
@@ -164,9 +162,7 @@ def read_inputs(path: str | Path, robot: RobotConfig):
     if not path.exists():
         raise SensorDataError(f"bag not found: {path}")
     tp = robot.topics
-    wanted = {getattr(tp, k).name: k for k in NEEDED}
-    if robot.safety.enabled:
-        wanted[tp.scan.name] = "scan"
+    wanted = {getattr(tp, k).name: k for k in input_keys(robot)}
     _, store = convert.rosbags_types()
     try:
         reader = Reader(path)

@@ -250,8 +250,14 @@ class PolicyConfig:
     """Execution providers in order of preference; those not installed are skipped."""
     engine_cache: str | None = None
     """TensorRT engine cache folder (built on the first run, reused after)."""
-    perception: Literal["masks"] = "masks"
-    """``masks``: FPV and BEV masks arrive as inputs (learned perception not built yet)."""
+    perception: Literal["masks", "learned"] = "masks"
+    """``masks``: FPV and BEV masks arrive as inputs. ``learned``: the networks below make
+    them (:mod:`drlth.deploy.perception`): camera images through ``erfnet``, LiDAR point
+    clouds through ``bevnet``; a modality without a network still takes its mask."""
+    erfnet: str | None = None
+    """ERFNet ``.onnx`` (``drlth perception export``), relative to the YAML file's folder."""
+    bevnet: str | None = None
+    """BEV-network ``.onnx`` (``drlth perception export``), relative to the YAML's folder."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.period_s) and 0.01 <= self.period_s <= 1.0):
@@ -260,6 +266,14 @@ class PolicyConfig:
             raise ConfigError("policy.threads must be >= 1")
         if not self.providers:
             raise ConfigError("policy.providers must name at least one provider")
+        nets = self.erfnet is not None or self.bevnet is not None
+        if self.perception == "learned" and not nets:
+            raise ConfigError("policy.perception: learned needs policy.erfnet or policy.bevnet")
+        if self.perception == "masks" and nets:
+            raise ConfigError(
+                "policy.erfnet / policy.bevnet are set but policy.perception is 'masks': "
+                "set perception: learned to use them"
+            )
 
 
 @dataclass(frozen=True)
@@ -285,22 +299,55 @@ class RobotConfig:
     policy: PolicyConfig = field(default_factory=PolicyConfig)
 
     def __post_init__(self) -> None:
+        pc = self.policy
+        if (
+            pc.perception == "learned"
+            and pc.bevnet
+            and not self.topics.scan.type.endswith("PointCloud2")
+        ):
+            raise ConfigError(
+                "policy.bevnet needs the LiDAR as a point cloud: set topics.scan.type to "
+                f"sensor_msgs/msg/PointCloud2 (got {self.topics.scan.type})"
+            )
+        if (
+            pc.perception == "learned"
+            and pc.erfnet
+            and self.topics.camera.type.endswith("CompressedImage")
+        ):
+            raise ConfigError("policy.erfnet takes raw images: topics.camera.type Image")
         if len(self.footprint) < 3:
             raise ConfigError("footprint needs at least 3 points")
         for p in self.footprint:
             _finite("footprint", *p)
 
 
+def input_keys(robot: RobotConfig) -> tuple[str, ...]:
+    """The :class:`Topics` keys the Navigator of ``robot`` needs (``route`` aside): the
+    camera instead of the FPV mask with ERFNet, no BEV map with the BEV network (the LiDAR
+    cloud on ``scan`` makes it), the LiDAR when the safety layer or the BEV network is on."""
+    pc = robot.policy
+    learned = pc.perception == "learned"
+    keys = ["camera" if learned and pc.erfnet else "fpv_mask"]
+    if not (learned and pc.bevnet):
+        keys.append("bev_map")
+    if robot.safety.enabled or (learned and pc.bevnet):
+        keys.append("scan")
+    return (*keys, "odom", "goal")
+
+
 def load_robot(path: str | Path) -> RobotConfig:
-    """The robot YAML at ``path``, strictly validated; ``policy.onnx`` is made absolute.
+    """The robot YAML at ``path``, strictly validated; the ``.onnx`` paths of ``policy``
+    (``onnx``, ``erfnet``, ``bevnet``) are made absolute.
 
     :raises ConfigError: naming the bad key (unknown key, type, range, message type).
     """
     path = Path(path)
     cfg = load_dataclass(RobotConfig, read_yaml(path))
-    if cfg.policy.onnx is not None and not Path(cfg.policy.onnx).is_absolute():
-        from dataclasses import replace
+    from dataclasses import replace
 
-        onnx = str((path.parent / cfg.policy.onnx).resolve())
-        cfg = replace(cfg, policy=replace(cfg.policy, onnx=onnx))
-    return cfg
+    paths = {}
+    for key in ("onnx", "erfnet", "bevnet"):
+        value = getattr(cfg.policy, key)
+        if value is not None and not Path(value).is_absolute():
+            paths[key] = str((path.parent / value).resolve())
+    return replace(cfg, policy=replace(cfg.policy, **paths)) if paths else cfg

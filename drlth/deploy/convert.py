@@ -20,7 +20,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drlth.deploy.types import BevMap, Command, FpvMask, Goal, Odometry, PointCloud, Route, Scan
+from drlth.deploy.types import (
+    BevMap,
+    CameraImage,
+    Command,
+    FpvMask,
+    Goal,
+    Odometry,
+    PointCloud,
+    Route,
+    Scan,
+)
 from drlth.errors import SensorDataError
 
 
@@ -88,6 +98,22 @@ def _mono8(msg, shape: tuple[int, int], what: str) -> np.ndarray:
     return data[: msg.step * msg.height].reshape(msg.height, msg.step)[:, : msg.width].copy()
 
 
+def camera_from_image(msg) -> CameraImage:
+    """``sensor_msgs/Image`` rgb8 or bgr8 (any size) -> :class:`CameraImage` (RGB)."""
+    if msg.encoding not in ("rgb8", "bgr8"):
+        raise SensorDataError(f"camera: expected an rgb8 or bgr8 image, got {msg.encoding!r}")
+    h, w = int(msg.height), int(msg.width)
+    data = np.frombuffer(bytes(msg.data), np.uint8)
+    if h < 1 or w < 1 or msg.step < 3 * w or data.size < msg.step * h:
+        raise SensorDataError(
+            f"camera: data holds {data.size} bytes for {h} x {w}, step {msg.step}"
+        )
+    rgb = data[: msg.step * h].reshape(h, msg.step)[:, : 3 * w].reshape(h, w, 3)
+    return CameraImage(
+        stamp_s(msg.header), (rgb[..., ::-1] if msg.encoding == "bgr8" else rgb).copy()
+    )
+
+
 def fpv_from_image(msg) -> FpvMask:
     """``sensor_msgs/Image`` mono8 84 x 84 (0/1) -> :class:`FpvMask`."""
     return FpvMask(stamp_s(msg.header), _mono8(msg, (84, 84), "fpv mask"))
@@ -143,7 +169,11 @@ def cloud_from_msg(msg) -> PointCloud:
         ],
         axis=1,
     )
-    return PointCloud(stamp_s(msg.header), xyz)
+    inten = None
+    f = fields.get("intensity")
+    if f is not None and f.datatype == _PF_FLOAT32:
+        inten = rows[:, f.offset : f.offset + 4].copy().view(np.float32)[:, 0]
+    return PointCloud(stamp_s(msg.header), xyz, inten)
 
 
 def yaw_of(q) -> float:
@@ -185,6 +215,10 @@ FROM_MSG: dict[str, Callable] = {
 
 def converter(key: str, msgtype: str) -> Callable:
     """The converter of topic ``key`` (a :class:`~drlth.deploy.config.Topics` field)."""
+    if key == "camera":
+        if msgtype != "sensor_msgs/msg/Image":
+            raise SensorDataError(f"no converter for camera messages of type {msgtype}")
+        return camera_from_image
     if key == "fpv_mask":
         return fpv_from_image
     if key == "bev_map":

@@ -6,7 +6,9 @@ No ROS here (:mod:`drlth.deploy.ros2` is the thin adapter). One control tick:
    exception or a stalled loop -> zero and ``State.ERROR``, with the reasons;
 2. the goal in the robot frame (distance, cos, sin of the bearing: the env's ``goal``)
    from the odometry pose and the current subgoal of the goal or route;
-3. once per policy period (``policy.period_s``), the policy on the newest FPV and BEV
+3. once per policy period (``policy.period_s``), learned perception when the robot has it
+   (``policy.perception: learned``: ERFNet on the newest camera image, the BEV network on
+   the newest point cloud, :mod:`.perception`), then the policy on the newest FPV and BEV
    frame, the odometry's (v, w) and the goal; its incremental cache holds the frame
    embeddings of the last 6 periods (the training's history). Between policy ticks the
    last policy command is held. After any error the history restarts (padded with the
@@ -26,7 +28,13 @@ from typing import Protocol
 import numpy as np
 
 from drlth.deploy.config import RobotConfig
-from drlth.deploy.safety import TIME_EPS, SafetyLayer, cloud_to_points, scan_to_points
+from drlth.deploy.safety import (
+    TIME_EPS,
+    SafetyLayer,
+    cloud_to_base,
+    cloud_to_points,
+    scan_to_points,
+)
 from drlth.deploy.types import (
     BevMap,
     CameraImage,
@@ -123,10 +131,30 @@ class Navigator:
     :param robot: the robot description (:func:`drlth.deploy.config.load_robot`).
     :param policy: the policy backend; ``None`` builds an :class:`OnnxPolicy` from
         ``robot.policy.onnx``.
+    :param erfnet: camera image [H, W, 3] uint8 -> FPV mask [84, 84]; ``None`` builds
+        :class:`~drlth.deploy.perception.OnnxErfnet` from ``robot.policy.erfnet`` when set.
+    :param bevnet: ``(points [N, 3] base frame, intensity [N] or None)`` -> BEV map
+        [64, 64]; ``None`` builds :class:`~drlth.deploy.perception.OnnxBevnet` from
+        ``robot.policy.bevnet`` when set.
     """
 
-    def __init__(self, robot: RobotConfig, policy: PolicyBackend | None = None) -> None:
+    def __init__(
+        self,
+        robot: RobotConfig,
+        policy: PolicyBackend | None = None,
+        erfnet=None,
+        bevnet=None,
+    ) -> None:
         self.robot = robot
+        pc = robot.policy
+        if pc.perception == "learned":
+            from drlth.deploy.perception import OnnxBevnet, OnnxErfnet
+
+            if erfnet is None and pc.erfnet is not None:
+                erfnet = OnnxErfnet(pc.erfnet, pc.threads)
+            if bevnet is None and pc.bevnet is not None:
+                bevnet = OnnxBevnet(pc.bevnet, pc.threads)
+        self.erfnet, self.bevnet = erfnet, bevnet
         if policy is None:
             pc = robot.policy
             if pc.onnx is None:
@@ -152,6 +180,8 @@ class Navigator:
         self.safety.reset()
         self.policy.reset()
         self.fpv = self.bev = None
+        self.camera: np.ndarray | None = None  # newest image, before ERFNet
+        self.cloud: tuple[np.ndarray, np.ndarray | None] | None = None  # before the BEV net
         self.odom: Odometry | None = None
         self.subgoals = np.zeros((0, 2))
         self.subgoal_index = 0
@@ -189,6 +219,8 @@ class Navigator:
             self.watchdog.fault(source, f"unreadable message ({type(exc).__name__}: {exc})")
             return False
         self.watchdog.seen(source, msg.stamp)
+        if source == "scan" and isinstance(msg, PointCloud) and self.bevnet is not None:
+            self.watchdog.seen("bev", msg.stamp)  # the cloud is the BEV's source too
         return True
 
     def fault(self, source: str, reason: str) -> None:
@@ -197,15 +229,24 @@ class Navigator:
         self.watchdog.fault(source, reason)
 
     def _fpv(self, m: FpvMask) -> None:
+        if self.erfnet is not None:
+            raise ValueError("this robot makes its FPV mask from camera images (policy.erfnet)")
         self.fpv = _mask(m.mask, (84, 84), "fpv mask")
 
     def _camera(self, m: CameraImage) -> None:
-        raise ValueError(
-            "camera images need learned perception (drlth.perception), which this build "
-            "lacks: publish FPV masks (topics.fpv_mask)"
-        )
+        if self.erfnet is None:
+            raise ValueError(
+                "camera images need learned perception: set policy.perception: learned and "
+                "policy.erfnet in the robot YAML, or publish FPV masks (topics.fpv_mask)"
+            )
+        a = np.asarray(m.image)
+        if a.ndim != 3 or a.shape[2] != 3 or a.dtype != np.uint8 or min(a.shape[:2]) < 1:
+            raise ValueError(f"camera image must be [H, W, 3] uint8, got {a.shape} {a.dtype}")
+        self.camera, self.fpv = a, None  # ERFNet runs at the next policy tick
 
     def _bev(self, m: BevMap) -> None:
+        if self.bevnet is not None:
+            raise ValueError("this robot makes its BEV map from point clouds (policy.bevnet)")
         self.bev = _mask(m.grid, (64, 64), "bev map")
 
     def _scan(self, m: Scan) -> None:
@@ -226,6 +267,16 @@ class Navigator:
         p = np.asarray(m.points, np.float64)
         if p.ndim != 2 or p.shape[1] != 3:
             raise ValueError(f"point cloud must be [N, 3], got shape {p.shape}")
+        if self.bevnet is not None:
+            keep = np.isfinite(p).all(axis=1)  # a dropped return is NaN in PointCloud2
+            inten = None if m.intensity is None else np.asarray(m.intensity, np.float64)
+            if inten is not None:
+                if inten.shape != (len(p),):
+                    raise ValueError(f"intensity must be [{len(p)}], got shape {inten.shape}")
+                keep &= np.isfinite(inten)
+                inten = inten[keep]
+            base = cloud_to_base(p[keep], self.robot.extrinsics.lidar)
+            self.cloud, self.bev = (base, inten), None  # the BEV net runs at the policy tick
         sc = self.robot.safety
         pts = cloud_to_points(
             p, self.robot.extrinsics.lidar, sc.min_range_m, sc.min_height_m, sc.max_height_m
@@ -324,6 +375,7 @@ class Navigator:
             o = self.odom
             velocity = np.array([o.v, o.w], np.float32)
             try:
+                self._perceive()
                 v, w = self.policy.step(self.fpv, self.bev, velocity, goal, self.restart_history)
                 v, w = float(v), float(w)
             except Exception as exc:  # any failure of perception or policy must stop the robot;
@@ -350,6 +402,13 @@ class Navigator:
         why = () if res.action == "none" else (f"safety: {res.action} {res.zone}".strip(),)
         self.last = Command(now, v_out, w_out, state, why, policy=(v, w))
         return self.last
+
+    def _perceive(self) -> None:
+        """Masks of the newest camera image and cloud (once each), by the learned networks."""
+        if self.erfnet is not None and self.fpv is None:
+            self.fpv = _mask(self.erfnet(self.camera), (84, 84), "ERFNet's FPV mask")
+        if self.bevnet is not None and self.bev is None:
+            self.bev = _mask(self.bevnet(*self.cloud), (64, 64), "the BEV network's map")
 
     def command_for_publish(self, now: float) -> Command:
         """The command a publisher timer should send at ``now``: the last one, or zero when

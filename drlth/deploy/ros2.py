@@ -32,11 +32,12 @@ from drlth.deploy import convert
 from drlth.errors import DrlthError
 
 #: The Navigator's source of each input topic (Topics key -> watchdog source).
-SOURCE = {"fpv_mask": "fpv", "bev_map": "bev", "scan": "scan", "odom": "odom",
-          "goal": "goal", "route": "goal"}  # fmt: skip
+SOURCE = {"camera": "fpv", "fpv_mask": "fpv", "bev_map": "bev", "scan": "scan",
+          "odom": "odom", "goal": "goal", "route": "goal"}  # fmt: skip
 
 #: QoS kind of each input topic (see the module docstring).
 QOS_KIND = {
+    "camera": "sensor",
     "fpv_mask": "sensor",
     "bev_map": "sensor",
     "scan": "sensor",
@@ -76,10 +77,10 @@ def rclpy_types() -> convert.MessageTypes:
 
 def input_topics(robot) -> list[tuple[str, str, str]]:
     """(key, topic name, message type) of the inputs the node subscribes to."""
+    from drlth.deploy.config import input_keys
+
     tp = robot.topics
-    keys = ["fpv_mask", "bev_map", "odom", "goal", "route"]
-    if robot.safety.enabled:
-        keys.insert(2, "scan")
+    keys = [*input_keys(robot), "route"]
     return [(k, getattr(tp, k).name, getattr(tp, k).type) for k in keys]
 
 

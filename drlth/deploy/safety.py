@@ -110,11 +110,21 @@ def cloud_to_points(
     and overhangs are no obstacles.
     """
     p = np.asarray(points, np.float64).reshape(-1, 3)
-    p = p[np.isfinite(p).all(axis=1)]
-    p = p[np.hypot(p[:, 0], p[:, 1]) >= min_range]
-    z = p[:, 2] + (extrinsic.z if extrinsic is not None else 0.0)
-    p = p[(z >= min_height) & (z <= max_height)]
-    return _to_base(p[:, :2], extrinsic)
+    x, y, z = p[:, 0], p[:, 1], p[:, 2] + (extrinsic.z if extrinsic is not None else 0.0)
+    with np.errstate(invalid="ignore"):  # NaN compares False: dropped with the rest
+        keep = (z >= min_height) & (z <= max_height) & (x * x + y * y >= min_range * min_range)
+    keep &= np.isfinite(x) & np.isfinite(y) & np.isfinite(z)  # inf passes the tests above
+    return _to_base(p[keep, :2], extrinsic)
+
+
+def cloud_to_base(points: np.ndarray, extrinsic=None) -> np.ndarray:
+    """LiDAR points [N, 3] in the base frame [N, 3]: x, y by the extrinsic's translation and
+    yaw, z plus its mounting height (roll and pitch taken as zero, as above)."""
+    p = np.asarray(points, np.float64).reshape(-1, 3)
+    out = np.empty_like(p)
+    out[:, :2] = _to_base(p[:, :2], extrinsic)
+    out[:, 2] = p[:, 2] + (extrinsic.z if extrinsic is not None else 0.0)
+    return out
 
 
 def _to_base(pts: np.ndarray, ext) -> np.ndarray:

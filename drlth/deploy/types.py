@@ -24,7 +24,7 @@ class FpvMask:
 
 @dataclass(frozen=True)
 class CameraImage:
-    """A raw camera image [H, W, 3] uint8; needs learned perception (not built yet)."""
+    """A raw RGB camera image [H, W, 3] uint8; needs learned perception (``policy.erfnet``)."""
 
     stamp: float
     image: np.ndarray
@@ -52,10 +52,12 @@ class Scan:
 
 @dataclass(frozen=True)
 class PointCloud:
-    """LiDAR points [N, 3] (x, y, z) in the LiDAR frame [m]."""
+    """LiDAR points [N, 3] (x, y, z) in the LiDAR frame [m], with the intensity [N] when the
+    driver gives it (the BEV network's fourth feature; zeros when absent)."""
 
     stamp: float
     points: np.ndarray
+    intensity: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ Architecture (PointPillars-like encoder, U-Net decoder):
    (x forward, y left, z up [m]; the extra features are e.g. intensity and ring) becomes
    ``[x/h, y/h, z/h, f_3.., dx, dy]``, where ``h`` is the grid's half extent (15 m) and
    ``(dx, dy)`` the point's offset from its cell centre in cells (in [-0.5, 0.5)). Two
-   Linear + ReLU layers (``mlp_widths``, 32 and 64) give a feature ``phi(p) >= 0``.
+   Linear + ReLU layers (``mlp_widths``, 16 and 32) give a feature ``phi(p) >= 0``.
 2. **Scatter-max onto the grid.** Cell :math:`u` gets
    :math:`g_u = \\max_{p \\in u} \\phi(p)` (``torch.Tensor.scatter_reduce(..., "amax",
    include_self=False)``), plus one channel :math:`\\log(1 + n_u)` with :math:`n_u` the
@@ -20,7 +20,7 @@ Architecture (PointPillars-like encoder, U-Net decoder):
    points all map to zero; a learned empty value would add nothing the first conv's bias
    cannot do. Points outside the grid and padding points (``mask`` False) are dropped
    (routed to a spare cell that is cut off).
-3. **U-Net.** Three levels (``unet_widths`` 32, 64, 128 at 64x64, 32x32, 16x16), each two
+3. **U-Net.** Three levels (``unet_widths`` 16, 32, 64 at 64x64, 32x32, 16x16), each two
    3x3 conv + BN + ReLU; max-pool down, 2x2 transposed conv up, skip concatenation; a 1x1
    conv to one logit per cell (traversable > 0).
 
@@ -55,10 +55,13 @@ class BevNetConfig:
 
     point_features: int = 4
     """features per point: x, y, z [m, robot frame] first, then e.g. intensity, ring"""
-    mlp_widths: tuple[int, ...] = (32, 64)
-    """widths of the per-point MLP (its last is the scattered feature size)"""
-    unet_widths: tuple[int, ...] = (32, 64, 128)
-    """channels of the U-Net levels, full resolution first"""
+    mlp_widths: tuple[int, ...] = (16, 32)
+    """widths of the per-point MLP (its last is the scattered feature size). *Decision*:
+    (16, 32), half the first build's (32, 64), for the 35 ms Navigator tick with learned
+    perception (docs/DECISIONS.md)"""
+    unet_widths: tuple[int, ...] = (16, 32, 64)
+    """channels of the U-Net levels, full resolution first (*decision*: (16, 32, 64), half the
+    first build's (32, 64, 128), for the same reason)"""
     grid_size: int = _SENSORS.bev_size
     """BEV side S [cells] (SensorConfig.bev_size)"""
     cell: float = _SENSORS.bev_cell

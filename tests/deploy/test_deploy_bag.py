@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -163,6 +164,15 @@ def test_wrong_message_type_on_a_topic(tmp_path):
         read_inputs(path, robot)
 
 
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a running process [s] (Linux ``/proc``; wall time elsewhere)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return time.time()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 @pytest.mark.parametrize(("sig", "storage"), [(signal.SIGINT, "mcap"), (signal.SIGTERM, "sqlite3")])
 def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path, sig, storage):
     out = tmp_path / "rec"
@@ -183,8 +193,14 @@ def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path,
     while not started() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
     # the episode (724 steps on this seed) takes seconds; MCAP buffers whole chunks, so
-    # the file size says nothing about progress: interrupt half a second in
-    time.sleep(0.5)
+    # the file size says nothing about progress: interrupt half a second of the child's
+    # CPU time in (not wall time: on a loaded machine half a second of wall time may be
+    # too little for the first step)
+    cpu0 = _cpu_seconds(proc.pid)
+    while _cpu_seconds(proc.pid) - cpu0 < 0.5 and time.time() < deadline + 60:
+        if proc.poll() is not None:
+            break
+        time.sleep(0.05)
     assert proc.poll() is None, "the recording ended before it could be interrupted"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
