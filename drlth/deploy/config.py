@@ -258,6 +258,12 @@ class PolicyConfig:
     """ERFNet ``.onnx`` (``drlth perception export``), relative to the YAML file's folder."""
     bevnet: str | None = None
     """BEV-network ``.onnx`` (``drlth perception export``), relative to the YAML's folder."""
+    bevnet_lidar_height_m: float | None = None
+    """Mounting height [m] of the LiDAR in the BEV network's training data, whose points are
+    in that sensor's frame (``drlth data export``: the simulator's 1.1 m). The cloud goes to
+    the base frame and then this far down, so a LiDAR mounted at another height shows the
+    ground where the network learnt it. ``None``: this robot's own LiDAR height
+    (``extrinsics.lidar.z``), i.e. the sensor frame's z unchanged."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.period_s) and 0.01 <= self.period_s <= 1.0):
@@ -266,6 +272,9 @@ class PolicyConfig:
             raise ConfigError("policy.threads must be >= 1")
         if not self.providers:
             raise ConfigError("policy.providers must name at least one provider")
+        h = self.bevnet_lidar_height_m
+        if h is not None and not (math.isfinite(h) and -5.0 <= h <= 5.0):
+            raise ConfigError(f"policy.bevnet_lidar_height_m must be in [-5, 5] m, got {h}")
         nets = self.erfnet is not None or self.bevnet is not None
         if self.perception == "learned" and not nets:
             raise ConfigError("policy.perception: learned needs policy.erfnet or policy.bevnet")

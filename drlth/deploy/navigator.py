@@ -275,7 +275,10 @@ class Navigator:
                     raise ValueError(f"intensity must be [{len(p)}], got shape {inten.shape}")
                 keep &= np.isfinite(inten)
                 inten = inten[keep]
-            base = cloud_to_base(p[keep], self.robot.extrinsics.lidar)
+            ext = self.robot.extrinsics.lidar
+            base = cloud_to_base(p[keep], ext)
+            h = self.robot.policy.bevnet_lidar_height_m
+            base[:, 2] -= ext.z if h is None else h  # the training LiDAR's frame
             self.cloud, self.bev = (base, inten), None  # the BEV net runs at the policy tick
         sc = self.robot.safety
         pts = cloud_to_points(

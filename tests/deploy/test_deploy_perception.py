@@ -111,15 +111,17 @@ def test_navigator_runs_perception_then_the_policy_on_its_masks(nets):
     _, _, erf_onnx, bev_onnx = nets
     fpv_net, bev_net = OnnxErfnet(erf_onnx), OnnxBevnet(bev_onnx)
     pol = Recorder()
-    robot = learned_robot()
-    lidar = replace(robot.extrinsics.lidar, z=0.5)  # the base frame adds the mounting height
+    # a LiDAR 0.5 m up on this robot, 1.1 m up in the BEV network's training data: the
+    # network sees the points 0.6 m lower than this LiDAR measures them
+    robot = learned_robot(bevnet_lidar_height_m=1.1)
+    lidar = replace(robot.extrinsics.lidar, z=0.5)
     robot = replace(robot, extrinsics=replace(robot.extrinsics, lidar=lidar))
     nav = Navigator(robot, pol, erfnet=fpv_net, bevnet=bev_net)
     expected = []
     t = 0.0
     for k in range(4):
         image, pts, inten = scene(10 + k)
-        pts[:, 2] -= 0.5  # in the LiDAR's frame
+        pts[:, 2] -= 0.5  # in this LiDAR's frame
         # the safety layer sees these points too: keep them out of its zones
         pts[:, 0] = np.where(np.abs(pts[:, 0]) < 6, pts[:, 0] + 12, pts[:, 0])
         assert nav.update(CameraImage(t, image))
@@ -129,13 +131,23 @@ def test_navigator_runs_perception_then_the_policy_on_its_masks(nets):
         cmd = nav.step(t)
         assert cmd.state is not State.ERROR, cmd.reasons
         base = pts.copy()
-        base[:, 2] += 0.5
+        base[:, 2] += 0.5 - 1.1
         expected.append((fpv_net(image), bev_net(base, inten)))
         t = round(t + 0.1, 9)
     assert len(pol.seen) == 4
     for (fpv, bev), (e_fpv, e_bev) in zip(pol.seen, expected, strict=True):
         assert np.array_equal(fpv, e_fpv) and np.array_equal(bev, e_bev)
     assert len({pol.seen[k][0].tobytes() for k in range(4)}) == 4  # a new mask every tick
+    # without the height, the sensor frame's z goes in unchanged
+    nav = Navigator(replace(robot, policy=replace(robot.policy, bevnet_lidar_height_m=None)),
+                    pol, erfnet=fpv_net, bevnet=bev_net)  # fmt: skip
+    image, pts, inten = scene(99)
+    nav.update(CameraImage(0.0, image))
+    nav.update(PointCloud(0.0, pts, inten))
+    nav.update(Odometry(0.0, 0.0, 0.0, 0.0, 0.5, 0.0))
+    nav.update(Goal(0.0, 20.0, 0.0))
+    nav.step(0.0)
+    assert np.array_equal(pol.seen[-1][1], bev_net(pts, inten))
 
 
 def test_learned_mode_refuses_masks_and_faults_on_bad_or_failing_perception(nets):
@@ -201,6 +213,8 @@ def test_robot_yaml_for_learned_perception(tmp_path):
         PolicyConfig(perception="learned")
     with pytest.raises(ConfigError, match="set perception: learned"):
         PolicyConfig(erfnet="e.onnx")
+    with pytest.raises(ConfigError, match="bevnet_lidar_height_m"):
+        PolicyConfig(perception="learned", bevnet="b.onnx", bevnet_lidar_height_m=float("nan"))
     r = sim_robot()
     with pytest.raises(ConfigError, match="PointCloud2"):
         RobotConfig(policy=PolicyConfig(perception="learned", bevnet="b.onnx"), topics=r.topics)
