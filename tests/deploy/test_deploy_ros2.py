@@ -141,3 +141,22 @@ def test_node_main_checks_the_yaml_before_ros(tmp_path):
 
     with pytest.raises(ConfigError, match="not found"):
         main(["prog", "--robot", str(tmp_path / "none.yaml")])
+
+
+def test_node_subscribes_to_the_camera_and_cloud_with_learned_perception():
+    from dataclasses import replace
+
+    from drlth.deploy.config import Topic
+
+    r = sim_robot()
+    r = replace(
+        r,
+        topics=replace(r.topics, scan=Topic("/points", "sensor_msgs/msg/PointCloud2")),
+        policy=replace(r.policy, perception="learned", erfnet="e.onnx", bevnet="b.onnx"),
+    )
+    topics = input_topics(r)
+    assert [k for k, _, _ in topics] == ["camera", "scan", "odom", "goal", "route"]
+    assert ("scan", "/points", "sensor_msgs/msg/PointCloud2") in topics
+    assert QOS_KIND["camera"] == "sensor"
+    for key, _, msgtype in topics:
+        assert callable(convert.converter(key, msgtype))
