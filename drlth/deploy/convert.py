@@ -240,6 +240,33 @@ def image_msg(types: MessageTypes, ns: int, frame_id: str, mask: np.ndarray):
     )  # fmt: skip
 
 
+def rgb_image_msg(types: MessageTypes, ns: int, frame_id: str, rgb: np.ndarray):
+    """An rgb8 ``sensor_msgs/Image`` of an RGB image [H, W, 3] uint8."""
+    h, w, _ = rgb.shape
+    return types.get("sensor_msgs/msg/Image")(
+        header=header(types, ns, frame_id), height=h, width=w, encoding="rgb8",
+        is_bigendian=0, step=3 * w, data=types.u8(np.ascontiguousarray(rgb).reshape(-1)),
+    )  # fmt: skip
+
+
+def cloud_msg(types: MessageTypes, ns: int, frame_id: str, points: np.ndarray, intensity=None):
+    """A ``sensor_msgs/PointCloud2`` of points [N, 3] (float32 x, y, z, and ``intensity``
+    when given), unorganised (height 1)."""
+    pts = np.asarray(points, np.float32).reshape(-1, 3)
+    names = ("x", "y", "z") if intensity is None else ("x", "y", "z", "intensity")
+    cols = [pts] if intensity is None else [pts, np.asarray(intensity, np.float32)[:, None]]
+    data = np.ascontiguousarray(np.concatenate(cols, axis=1), np.float32)
+    pf = types.get("sensor_msgs/msg/PointField")
+    step = 4 * len(names)
+    return types.get("sensor_msgs/msg/PointCloud2")(
+        header=header(types, ns, frame_id), height=1, width=len(pts),
+        fields=[pf(name=n, offset=4 * i, datatype=_PF_FLOAT32, count=1)
+                for i, n in enumerate(names)],
+        is_bigendian=False, point_step=step, row_step=step * len(pts),
+        data=types.u8(data.view(np.uint8).reshape(-1)), is_dense=False,
+    )  # fmt: skip
+
+
 def scan_msg(types: MessageTypes, ns: int, frame_id: str, scan: Scan):
     """A ``sensor_msgs/LaserScan``."""
     n = scan.ranges.size

@@ -103,7 +103,8 @@ class Recorder:
 def learned_robot(**policy):
     r = sim_robot()
     topics = replace(r.topics, scan=Topic("/points", "sensor_msgs/msg/PointCloud2"))
-    pol = replace(r.policy, perception="learned", erfnet="e.onnx", bevnet="b.onnx", **policy)
+    nets = {"erfnet": "e.onnx", "bevnet": "b.onnx", **policy}
+    pol = replace(r.policy, perception="learned", **nets)
     return replace(r, topics=topics, policy=pol)
 
 
@@ -255,3 +256,43 @@ def test_rgb8_and_bgr8_images_and_cloud_intensity_from_messages():
     )  # fmt: skip
     cloud = convert.cloud_from_msg(roundtrip(msg))
     assert np.array_equal(cloud.points, data[:, :3]) and np.array_equal(cloud.intensity, data[:, 3])
+
+
+def test_replay_of_a_camera_and_cloud_bag_equals_the_navigator_fed_directly(
+    nets, tmp_path, onnx_path
+):
+    from drlth.deploy.bag import BagWriter, replay_bag
+
+    _, _, erf_onnx, bev_onnx = nets
+    (tmp_path / "e.onnx").write_bytes(erf_onnx)
+    (tmp_path / "b.onnx").write_bytes(bev_onnx)
+    robot = learned_robot(
+        onnx=str(onnx_path), erfnet=str(tmp_path / "e.onnx"), bevnet=str(tmp_path / "b.onnx")
+    )
+    tp = robot.topics
+    msgs = []
+    for k in range(6):
+        t = 0.1 * k
+        image, pts, inten = scene(40 + k, n=500)
+        pts[:, 0] += np.where(pts[:, 0] > 0, 8.0, -8.0)  # nothing in the safety zones
+        odom = Odometry(t, 0.2 * k, 0.0, 0.0, 1.0, 0.0)
+        msgs.append((t, CameraImage(t, image), PointCloud(t, pts, inten), odom, Goal(t, 30, 2)))
+    bag = tmp_path / "in"
+    with BagWriter(bag, "mcap") as w:
+        for t, cam, cloud, odom, goal in msgs:
+            ns = convert.seconds_to_ns(t)
+            w.write(tp.camera.name, ns, convert.rgb_image_msg(w.types, ns, "camera", cam.image))
+            msg = convert.cloud_msg(w.types, ns, "lidar", cloud.points, cloud.intensity)
+            w.write(tp.scan.name, ns, msg)
+            w.write(tp.odom.name, ns, convert.odom_msg(w.types, ns, "odom", "base_link", odom))
+            w.write(tp.goal.name, ns, convert.pose_msg(w.types, ns, "odom", goal.x, goal.y))
+    summary = replay_bag(bag, robot, tmp_path / "out")
+    assert summary["ticks"] == 6 and "error" not in summary["states"], summary["states"]
+    direct = Navigator(robot)  # the ONNX files, by path
+    expected = []
+    for t, *inputs in msgs:
+        for m in inputs:
+            assert direct.update(m)
+        c = direct.step(t)
+        expected.append((c.v, c.w))
+    np.testing.assert_allclose(summary["commands"], expected, atol=1e-6, rtol=0)
