@@ -1,4 +1,4 @@
-"""``drlth bench sim|train|policy|deploy``: benchmarks that print figures (``--json`` for tools)."""
+"""``drlth bench sim|train|policy|deploy|perception``: benchmarks (``--json`` for tools)."""
 
 from __future__ import annotations
 
@@ -26,10 +26,11 @@ def _run(module: str):
 
 def register(sub) -> None:
     p = sub.add_parser(
-        "bench", help="benchmarks: simulator, training loop, policy latency, robot runtime"
+        "bench",
+        help="benchmarks: simulator, training loop, policy latency, robot runtime, perception",
     )
     bsub = p.add_subparsers(dest="bench", metavar="WHAT", required=True)
-    for name in ("sim", "train", "policy", "deploy"):
+    for name in ("sim", "train", "policy", "deploy", "perception"):
         module = f"drlth.bench.{name}"
         try:
             mod = importlib.import_module(module)
