@@ -13,6 +13,9 @@ and renders the raw sensors of every env after each step with a
 Wall-clock rates are what a user sees; on a machine whose cores are busy with other work
 they fall with the share of the cores this process gets, so the process CPU time
 (``time.process_time``, all threads) is reported beside them, and the load average.
+
+:func:`measure` is the hook of ``drlth bench perception`` (:mod:`drlth.bench.perception`
+merges its flat dict of numbers under ``raw_sensors_*``).
 """
 
 from __future__ import annotations
@@ -22,6 +25,9 @@ import statistics
 import time
 
 import numpy as np
+
+#: Issue 15's target for the raw sensors (RGB + point cloud, 64 envs) [env steps/s].
+TARGET_ENV_STEPS_PER_S = 1000.0
 
 
 def _timed(fn, steps: int) -> tuple[float, float]:
@@ -133,4 +139,46 @@ def measure_raw_sensors(
         "load_average_before": [round(v, 2) for v in load0],
         "load_average_after": [round(v, 2) for v in os.getloadavg()],
         "setup_and_compile_s": round(setup_s, 1),
+    }
+
+
+def measure(num_envs: int, steps: int) -> dict[str, float | int | bool]:
+    """The raw-sensor figures of ``drlth bench perception`` as a flat dict of numbers.
+
+    :func:`measure_raw_sensors` on ``DRLTH/Town02-Task2-v0`` with the four weathers in turn
+    over the envs, 84x84 images, 3 untimed warm-up steps and one timed run of ``steps`` steps
+    per figure. Rates in env steps (frames of every env) per second of wall clock
+    (``*_per_s``) and per CPU-second of the process (``*_per_cpu_s``): ``env_steps`` (RGB +
+    label + semantic image and the labelled cloud, the issue's figure), ``camera``,
+    ``lidar``, ``step_only`` (the env step with its geometric sensors) and ``step_and_raw``.
+    """
+    from drlth.errors import ConfigError
+
+    if num_envs < 1 or steps < 1:
+        raise ConfigError(
+            f"raw sensors: --raw-envs and --raw-steps must be >= 1, got {num_envs}, {steps}"
+        )
+    r = measure_raw_sensors(num_envs=num_envs, steps=steps, warmup=3, repeats=1)
+    cpu = r["per_cpu_second"]
+    rate = r["raw_render_env_steps_per_s"]
+    return {
+        "env_steps_per_s": rate,
+        "camera_env_steps_per_s": r["camera_env_steps_per_s"],
+        "lidar_env_steps_per_s": r["lidar_env_steps_per_s"],
+        "step_only_env_steps_per_s": r["env_steps_per_s_step_only"],
+        "step_and_raw_env_steps_per_s": r["env_steps_per_s_step_and_raw"],
+        "env_steps_per_cpu_s": cpu["raw_render"],
+        "camera_env_steps_per_cpu_s": cpu["camera"],
+        "lidar_env_steps_per_cpu_s": cpu["lidar"],
+        "step_only_env_steps_per_cpu_s": cpu["step_only"],
+        "step_and_raw_env_steps_per_cpu_s": cpu["step_and_raw"],
+        "target_env_steps_per_s": TARGET_ENV_STEPS_PER_S,
+        "meets_target": bool(rate >= TARGET_ENV_STEPS_PER_S and num_envs >= 64),
+        "num_envs": num_envs,
+        "steps": steps,
+        "image_height": r["image"][0],
+        "image_width": r["image"][1],
+        "points_per_frame": r["points_per_frame"],
+        "numba_threads": r["threads"],
+        "setup_and_compile_s": r["setup_and_compile_s"],
     }

@@ -1,4 +1,5 @@
-"""``drlth bench sim|train|policy|deploy|perception``: benchmarks (``--json`` for tools)."""
+"""``drlth bench sim|train|policy|deploy|perception``: benchmarks that print figures
+(``--json`` for tools)."""
 
 from __future__ import annotations
 

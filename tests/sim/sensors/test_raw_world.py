@@ -1,12 +1,9 @@
 """Raw sensors on a World: the label equals the World's own FPV mask, slot classes, the bench."""
 
-import json
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
+from drlth.errors import ConfigError
 from drlth.sim.scenario import task_scenario
 from drlth.sim.sensors.raw import RawSensorRig, SceneClass, cloud
 from drlth.sim.world import World
@@ -64,16 +61,15 @@ def test_slot_classes_follow_the_worlds_primitive_layout(world):
             assert ((d[:, 2] > 0) & ((gap < 0.03) | top)).any()  # within the range noise
 
 
-def test_bench_perception_reports_the_raw_sensor_rates():
-    cmd = [sys.executable, "-m", "drlth.cli.main", "bench", "perception", "--json",
-           "--num-envs", "2", "--steps", "2", "--warmup", "1", "--repeats", "1"]  # fmt: skip
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=1200)
-    assert r.returncode == 0, r.stderr
-    raw = json.loads(r.stdout)["raw_sensors"]
-    for key in ("raw_render_env_steps_per_s", "camera_env_steps_per_s", "lidar_env_steps_per_s",
-                "env_steps_per_s_step_only", "env_steps_per_s_step_and_raw"):  # fmt: skip
-        assert raw[key] > 0
-    assert set(raw["per_cpu_second"]) == {"raw_render", "camera", "lidar", "step_only",
-                                          "step_and_raw"}  # fmt: skip
-    assert all(v > 0 for v in raw["per_cpu_second"].values())
-    assert raw["num_envs"] == 2 and raw["lidar"] == [16, 1800] and raw["image"] == [84, 84]
+def test_bench_hook_reports_the_raw_sensor_rates():
+    from drlth.bench.raw_sensors import measure
+
+    r = measure(2, 2)  # drlth bench perception merges this under raw_sensors_*
+    rates = [k for k in r if k.endswith(("_per_s", "_per_cpu_s")) and not k.startswith("target")]
+    assert len(rates) == 10 and all(r[k] > 0 for k in rates)
+    assert all(isinstance(v, (int, float)) for v in r.values())  # flat: numbers only
+    assert r["num_envs"] == 2 and r["steps"] == 2 and r["points_per_frame"] == 16 * 1800
+    assert (r["image_height"], r["image_width"]) == (84, 84)
+    assert r["meets_target"] is False  # the target is for 64 envs
+    with pytest.raises(ConfigError, match="raw-envs"):
+        measure(0, 2)
