@@ -44,6 +44,9 @@ def _no_env(*a, **k):
             "must end in one of .json",
         ),
         (["perception", "export", "--checkpoint", "{t}", "--out", "{t}/m.onnx/"], "is a folder"),
+        (["data", "export", "--out", "{b}"], "is a file"),
+        (["data", "export", "--out", "{b}/sub"], "is a file"),
+        (["data", "export", "--out", "{t}"], "is not empty"),
     ],
 )
 def test_bad_out_is_a_one_line_error_before_any_work(

@@ -3,12 +3,10 @@
 # simulator's BEV maps (target: maps); on real SemanticKITTI scans the target is rasterised
 # from the labelled points (target: points, empty cells ignored).
 data:
-  root: data/perception/town02-lidar
-  sequences: ["00", "01", "02", "03"]
+  root: data/perception/town02/lidar         # drlth data export --out data/perception/town02
   target: maps
 val:
-  root: data/perception/town02-lidar
-  sequences: ["04"]
+  root: data/perception/town02-val/lidar     # ... --seed 1000 --out data/perception/town02-val
   target: maps
 mirror: true
 optim:

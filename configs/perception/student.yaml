@@ -1,10 +1,10 @@
 # drlth perception train-student configs/perception/student.yaml --out runs/student
 # ERFNet at 84x84 from every label plus the teacher's soft targets.
 data:
-  root: data/perception/town02
+  root: data/perception/town02/camera        # drlth data export --out data/perception/town02
   split: train
 val:
-  root: data/perception/town02
+  root: data/perception/town02-val/camera    # ... --split val --seed 1000 --out data/perception/town02-val
   split: val
 teacher: runs/teacher          # a train-teacher run (its newest checkpoint) or a SegFormer folder
 label_fraction: 1.0

@@ -3,10 +3,10 @@
 # 10 % of frames, labels only): drlth perception train-student configs/perception/student_10pct.yaml
 #   --set teacher=null --out runs/student-10pct-labels-only
 data:
-  root: data/perception/town02
+  root: data/perception/town02/camera        # drlth data export --out data/perception/town02
   split: train
 val:
-  root: data/perception/town02
+  root: data/perception/town02-val/camera    # ... --split val --seed 1000 --out data/perception/town02-val
   split: val
 teacher: runs/teacher
 label_fraction: 0.1

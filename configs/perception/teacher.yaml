@@ -2,10 +2,10 @@
 # SegFormer MiT-b0 (built from the config, nothing downloaded) on a Cityscapes-format folder,
 # e.g. one written by drlth data export (town = city). Keys: drlth/perception/trainconfig.py.
 data:
-  root: data/perception/town02
+  root: data/perception/town02/camera        # drlth data export --out data/perception/town02
   split: train
 val:
-  root: data/perception/town02
+  root: data/perception/town02-val/camera    # ... --split val --seed 1000 --out data/perception/town02-val
   split: val
 image_size: [256, 256]        # the teacher sees more pixels than the 84x84 student
 labels: traversable           # or cityscapes (19 trainIds; network.num_labels: 19)

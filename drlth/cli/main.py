@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "drlth.cli.export",
     "drlth.cli.perception",
     "drlth.cli.deploy",
+    "drlth.cli.data",
 )
 
 

@@ -184,6 +184,13 @@ SIM_CLASSES: dict[str, SimClass] = {
     "parked_car": SimClass(26, 10),
     "barrier": SimClass(4, 99),
     "void": SimClass(0, 0),
+    # the raw renderer's (drlth.sim.sensors.raw) other classes, for drlth data export:
+    "vegetation": SimClass(21, 70),
+    # drivable ground that the FPV mask leaves out (beyond its 40 m or behind an occluder
+    # ray): Cityscapes "ground", not traversable as in the mask and without a trainId
+    "far_road": SimClass(6, 49),
+    # a spurious LiDAR return in rain (no pixel has it): SemanticKITTI "outlier", ignored
+    "rain_noise": SimClass(0, 1),
 }
 
 
