@@ -191,3 +191,21 @@ def test_the_command_writes_what_train_and_eval_read(tmp_path, capsys):
         r = json.loads(capsys.readouterr().out)
         assert r["frames"] == 3 and list(r["per_weather"]) == ["fog"]
         assert r["pixels"] == 3 * (32 * 32 if kind == "student" else 64 * 64)
+
+
+def test_an_ended_episode_continues_as_the_next_sequence(tmp_path, monkeypatch):
+    short = []
+
+    def make_vec_short(*a, **k):  # episodes truncated after about 0.5 s (5 control steps)
+        env = make_vec(*a, **k, world={"time_limit_speed": 1e4, "time_limit_slack_s": 0.45})
+        short.append(env)
+        return env
+
+    monkeypatch.setattr(drlth.envs, "make_vec", make_vec_short)
+    s = export_dataset(ENV, tmp_path / "d", 20, _teacher, envs=2, every=2, seed=0, episodes=3)
+    assert len(short) == 1 and (s.frames, s.episodes) == (9, 3)  # stopped by the episode cap
+    samples = scan_semantic_kitti(tmp_path / "d" / "lidar")
+    # each episode records steps 0, 2, 4 and is truncated at step 5; env 0 then runs episode 2
+    assert [p.key for p in samples] == [f"{e:02d}/{t:06d}" for e in range(3) for t in (0, 2, 4)]
+    first = {p.key: load_scan(p)[0] for p in samples if p.key.endswith("/000000")}
+    assert not np.array_equal(first["00/000000"], first["02/000000"])  # a new route and look
