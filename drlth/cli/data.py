@@ -39,6 +39,7 @@ def _export(args: argparse.Namespace) -> int:
             episodes=args.episodes,
             split=args.split,
             image_size=args.size,
+            yaw_jitter_deg=args.yaw_jitter,
             progress=progress,
         )
     finally:
@@ -84,5 +85,11 @@ def register(sub) -> None:
     e.add_argument("--seed", type=int, default=0, help="env i is seeded SEED + i")
     e.add_argument("--split", default="train", help="Cityscapes split folder (train, val, ...)")
     e.add_argument("--size", type=int, default=84, help="camera image side [pixels]")
+    e.add_argument(
+        "--yaw-jitter",
+        type=float,
+        default=0.0,
+        help="render each frame turned on the spot by up to +-DEG (the driving is unchanged)",
+    )
     e.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
     e.set_defaults(func=_export)

@@ -21,7 +21,7 @@ from drlth.perception.data import (
     scan_cityscapes,
     scan_semantic_kitti,
 )
-from drlth.perception.data.export import export_dataset
+from drlth.perception.data.export import export_dataset, yaw_jitter
 from drlth.rl.teacher import make_teacher
 from drlth.sim.sensors import WEATHER_NAMES
 from drlth.sim.sensors.raw import RawSensorRig, SceneClass
@@ -209,3 +209,22 @@ def test_an_ended_episode_continues_as_the_next_sequence(tmp_path, monkeypatch):
     assert [p.key for p in samples] == [f"{e:02d}/{t:06d}" for e in range(3) for t in (0, 2, 4)]
     first = {p.key: load_scan(p)[0] for p in samples if p.key.endswith("/000000")}
     assert not np.array_equal(first["00/000000"], first["02/000000"])  # a new route and look
+
+
+def test_yaw_jitter_renders_the_turned_pose(tmp_path):
+    export_dataset(ENV, tmp_path / "j", 2, _teacher, envs=2, seed=3, yaw_jitter_deg=40.0)
+    env = make_vec(ENV, 2, seed=3, history=1, weather="random")
+    world = env.core.world
+    pose = world.robot_pose.copy()
+    turns = [yaw_jitter(3, e, 0, 40.0) for e in range(2)]
+    assert 0 < abs(turns[0]) <= np.deg2rad(40) and turns[0] != turns[1]
+    pose[:, 2] += turns
+    f = RawSensorRig.from_world(world).render(
+        pose, world.discs, world.boxes, world.weather, world.seed, world.steps
+    )
+    straight = RawSensorRig.from_world(world).render_world(world)
+    for e, s in enumerate(scan_cityscapes(tmp_path / "j" / "camera")):
+        rgb, traversable = load_pair(s)
+        np.testing.assert_array_equal(rgb, f.rgb[e])
+        np.testing.assert_array_equal(traversable, f.label[e])
+        assert (traversable != straight.label[e]).sum() > 200  # it did turn

@@ -31,6 +31,10 @@ Labels (:data:`CAMERA_NAMES`, :data:`LIDAR_NAMES`, ids from
 * BEV target: the simulator's geometric BEV map of the same state in sunny weather (its
   noise-free map; the LiDAR's rain does not change it), for ``target: maps``.
 
+``yaw_jitter_deg`` renders each frame with the robot turned on the spot (the sensors, labels
+and BEV map of that pose; the episode drives on unchanged): the teacher keeps the camera
+on its lane, so without it the frames look alike (a fixed mask scores a high mIoU).
+
 Same arguments, same files, byte for byte.
 """
 
@@ -109,6 +113,13 @@ def lidar_label_ids(point_labels: np.ndarray) -> np.ndarray:
     return encode_classes(point_labels, LIDAR_NAMES, "kitti")
 
 
+def yaw_jitter(seed: int, episode: int, step: int, max_deg: float) -> float:
+    """The turn [rad] of frame (``episode``, ``step``) of an export with ``seed``: uniform in
+    +-``max_deg``, from its own generator (the same in any batch or frame order)."""
+    rng = np.random.default_rng([seed, episode, step])
+    return float(np.deg2rad(rng.uniform(-max_deg, max_deg)))
+
+
 def export_dataset(
     env_id: str,
     out: str | Path,
@@ -122,6 +133,7 @@ def export_dataset(
     episodes: int = MAX_EPISODES,
     split: str = "train",
     image_size: int = 84,
+    yaw_jitter_deg: float = 0.0,
     progress: Callable[[int], None] | None = None,
 ) -> ExportSummary:
     """Render and write ``frames`` frames of ``env_id`` into ``out`` (module docstring).
@@ -131,11 +143,15 @@ def export_dataset(
     :param every: write an episode's state every ``every`` control steps (from step 0).
     :param weather: the env's weather (``random``: drawn per episode by its generator).
     :param episodes: at most this many episodes are recorded (<= 100).
+    :param yaw_jitter_deg: render each frame with the robot turned on the spot by a uniform
+        draw in +-this [deg] (:func:`yaw_jitter`; the driving is not changed).
     :param progress: called with the number of frames written so far.
     :raises ConfigError: bad arguments or output folder (before anything is simulated).
     """
     if frames < 1 or envs < 1 or every < 1 or image_size < 8:
         raise ConfigError("--frames, --envs and --every must be >= 1 and --size >= 8")
+    if not 0.0 <= yaw_jitter_deg <= 180.0:
+        raise ConfigError(f"--yaw-jitter must be in 0..180 deg, got {yaw_jitter_deg}")
     if not 1 <= episodes <= MAX_EPISODES:
         raise ConfigError(f"--episodes must be in 1..{MAX_EPISODES} (SemanticKITTI numbers 00-99)")
     if weather not in WEATHERS:
@@ -171,7 +187,13 @@ def export_dataset(
             rec = np.flatnonzero((episode < episodes) & (world.steps % every == 0))
             rec = rec[: frames - written]
             if len(rec):
-                state = (world.robot_pose[rec], world.discs[rec], world.boxes[rec])
+                pose = world.robot_pose[rec].copy()
+                if yaw_jitter_deg > 0:
+                    pose[:, 2] += [
+                        yaw_jitter(seed, int(episode[e]), int(world.steps[e]), yaw_jitter_deg)
+                        for e in rec
+                    ]
+                state = (pose, world.discs[rec], world.boxes[rec])
                 seeds, counters = world.seed[rec], world.steps[rec]
                 f = rig.render(*state, world.weather[rec], seeds, counters)
                 sunny = np.zeros(len(rec), np.int64)
