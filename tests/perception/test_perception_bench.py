@@ -34,8 +34,10 @@ def test_latencies_targets_and_the_raw_sensor_hook():
 
 def test_control_step_with_the_shipped_policy(capsys):
     argv = ["bench", "perception", "--json", "--iters", "3", "--warmup", "1", "--points", "500"]
-    assert main(argv) == 0
+    assert main(argv + ["--raw-envs", "2", "--raw-steps", "2"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["step_ms_p99"] >= r["erfnet_ms_p50"] and "drlth-town02" in r["policy"]
-    assert r["raw_sensors"].startswith("not measured")
+    # the renderer's own figures (drlth.bench.raw_sensors.measure), merged under raw_sensors_*
+    assert r["raw_sensors_env_steps_per_s"] > 0 and r["raw_sensors_num_envs"] == 2
+    assert r["raw_sensors_lidar_env_steps_per_cpu_s"] > 0 and "raw_sensors" not in r
     assert set(r["targets_ms_p99"]) == {"erfnet_ms_p99", "bevnet_ms_p99", "step_ms_p99"}
