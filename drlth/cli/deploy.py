@@ -121,7 +121,7 @@ def _record(args: argparse.Namespace) -> int:
         robot = replace(robot, safety=replace(robot.safety, enabled=False))
     summary = record_episode(
         args.out, robot, Navigator(robot), town=args.town, task=args.task, seed=args.seed,
-        storage=args.storage, max_steps=args.max_steps,
+        storage=args.storage, max_steps=args.max_steps, raw_sensors=args.raw_sensors,
     )  # fmt: skip
     summary.pop("commands")
     _print(summary, args.json, 12)
@@ -143,6 +143,11 @@ def add_record_parser(sim_sub) -> None:
     r.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="bag storage")
     r.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
     r.add_argument("--no-safety", action="store_true", help="drive without the safety layer")
+    r.add_argument(
+        "--raw-sensors",
+        action="store_true",
+        help="also write the rendered RGB image and LiDAR cloud (Image, PointCloud2)",
+    )
     r.add_argument("--json", action="store_true", help="print one JSON object")
     r.set_defaults(func=_record)
 

@@ -33,6 +33,8 @@ from drlth.deploy.config import TOPIC_TYPES, RobotConfig, input_keys
 from drlth.errors import ConfigError, SensorDataError
 
 AGENTS_TOPIC = "/drlth/agents"
+#: The raw LiDAR cloud of ``drlth sim record --raw-sensors`` (sensor_msgs/PointCloud2).
+POINTS_TOPIC = "/drlth/points"
 
 
 def _storage(name: str):
@@ -100,9 +102,15 @@ def record_episode(
     seed: int = 0,
     storage: str = "mcap",
     max_steps: int | None = None,
+    raw_sensors: bool = False,
 ) -> dict:
     """Drive one episode with the Navigator ``nav`` and write it to the bag ``out``.
 
+    :param raw_sensors: also render the raw sensors (:mod:`drlth.sim.sensors.raw`) at every
+        step and write the RGB image (``sensor_msgs/Image`` rgb8 on ``topics.camera``, frame
+        ``camera``) and the LiDAR cloud (``sensor_msgs/PointCloud2`` x, y, z, intensity on
+        :data:`POINTS_TOPIC`, frame ``lidar``: the sensor frame, z from the LiDAR, as
+        ``drlth data export`` writes it). The Navigator still drives on the masks.
     :returns: the episode summary (``outcome``, ``steps``, ``messages``, ``path``).
     """
     import gymnasium
@@ -116,12 +124,28 @@ def record_episode(
     tp = robot.topics
     base, odom_frame = robot.base_frame, robot.odom_frame
     stamped = tp.cmd_vel.type.endswith("TwistStamped")
+    rig = frames = None
+    if raw_sensors:
+        from drlth.sim.sensors.raw import RawSensorRig, cloud
+
+        rig = RawSensorRig.from_world(env.core.world)
+        frames = rig.allocate(env.core.world.num_envs)
+        mount = np.float32(rig.config.lidar.mount_height)
     with BagWriter(out, storage) as bag, _sigterm_as_interrupt():
         ty = bag.types
 
         def on_step(t, inputs, cmd):
             ns = convert.seconds_to_ns(t)
             fpv, bev, scan, goal, odom = inputs
+            if rig is not None:
+                rig.render_world(env.core.world, frames)
+                pts, _ = cloud(frames, 0)
+                xyz = pts[:, :3].copy()
+                xyz[:, 2] -= mount  # the sensor frame
+                bag.write(
+                    tp.camera.name, ns, convert.rgb_image_msg(ty, ns, "camera", frames.rgb[0])
+                )
+                bag.write(POINTS_TOPIC, ns, convert.cloud_msg(ty, ns, "lidar", xyz, pts[:, 3]))
             bag.write(tp.fpv_mask.name, ns, convert.image_msg(ty, ns, base, fpv.mask))
             bag.write(tp.bev_map.name, ns, convert.image_msg(ty, ns, base, bev.grid))
             bag.write(tp.scan.name, ns, convert.scan_msg(ty, ns, base, scan))

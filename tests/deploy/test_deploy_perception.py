@@ -296,3 +296,47 @@ def test_replay_of_a_camera_and_cloud_bag_equals_the_navigator_fed_directly(
         c = direct.step(t)
         expected.append((c.v, c.w))
     np.testing.assert_allclose(summary["commands"], expected, atol=1e-6, rtol=0)
+
+
+def test_a_raw_sensor_recording_replays_through_learned_perception(nets, tmp_path, onnx_path):
+    from rosbags.rosbag2 import Reader
+
+    from drlth.deploy.bag import POINTS_TOPIC, record_episode, replay_bag
+    from drlth.sim.sensors.raw.config import RawSensorConfig
+
+    robot = replace(sim_robot(), policy=replace(sim_robot().policy, onnx=str(onnx_path)))
+    live = record_episode(
+        tmp_path / "rec", robot, Navigator(robot), town="Town02", task=2, seed=1_000_001,
+        max_steps=12, raw_sensors=True,
+    )  # fmt: skip
+    assert live["steps"] == 12 and live["messages"] == 12 * 10  # 8 topics + image + cloud
+    images, clouds = [], []
+    with Reader(tmp_path / "rec") as r:
+        conns = [c for c in r.connections if c.topic in (robot.topics.camera.name, POINTS_TOPIC)]
+        for conn, _, raw in r.messages(connections=conns):
+            msg = STORE.deserialize_cdr(raw, conn.msgtype)
+            if conn.topic == POINTS_TOPIC:
+                clouds.append(convert.cloud_from_msg(msg))
+            else:
+                images.append(convert.camera_from_image(msg))
+    assert len(images) == len(clouds) == 12
+    assert images[0].image.shape[2] == 3 and images[0].image.std() > 0  # a rendered scene
+    z = clouds[0].points[:, 2]
+    mount = RawSensorConfig().lidar.mount_height
+    assert len(z) > 1000 and abs(np.percentile(z, 5) + mount) < 0.2  # ground at -mount
+    assert clouds[0].intensity is not None and np.isfinite(clouds[0].intensity).all()
+    # the same bag through learned perception: the networks' masks instead of the recorded
+    _, _, erf_onnx, bev_onnx = nets
+    (tmp_path / "e.onnx").write_bytes(erf_onnx)
+    (tmp_path / "b.onnx").write_bytes(bev_onnx)
+    learned = learned_robot(
+        onnx=str(onnx_path), erfnet=str(tmp_path / "e.onnx"), bevnet=str(tmp_path / "b.onnx"),
+        bevnet_lidar_height_m=mount,
+    )  # fmt: skip
+    learned = replace(learned, topics=replace(learned.topics, scan=Topic(POINTS_TOPIC, CLOUD)))
+    rep = replay_bag(tmp_path / "rec", learned, tmp_path / "out")
+    assert rep["ticks"] == 12 and "error" not in rep["states"], rep["states"]
+    assert np.isfinite(rep["commands"]).all()
+
+
+CLOUD = "sensor_msgs/msg/PointCloud2"
