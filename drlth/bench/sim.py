@@ -54,12 +54,11 @@ def _measure(env_id: str, num_envs: int, steps: int, warmup: int, history: int, 
         core.sensors_on = False  # agents only: skip rendering the sensors
     for t in range(warmup):
         env.step(actions[t])
-    # load the few-env sensor kernel that resets use, so no load lands in the timed steps
+    # load the sensor kernel that resets use, so no load lands in the timed steps
     w = core.world
     w.sensors.observe(
-        w.robot_pose[:1], w.discs[:1], w.boxes[:1], w.weather[:1], w.seed[:1], w.steps[:1],
-        parallel=False,
-    )  # fmt: skip
+        w.robot_pose[:1], w.discs[:1], w.boxes[:1], w.weather[:1], w.seed[:1], w.steps[:1]
+    )
     setup_s = time.perf_counter() - t0
     stages: dict[str, float] = {}
     if profile:

@@ -274,6 +274,13 @@ def evaluate(
     n_chunks = min(len(seeds), workers * 2)
     chunks = [c.tolist() for c in np.array_split(np.asarray(seeds), n_chunks) if c.size]
     desc = f"{label} {env_spec.town or env_spec.env_id}"
+    from drlth.envs.registration import TOY_ENV_ID
+
+    if env_spec.env_id.startswith("DRLTH/") and env_spec.env_id != TOY_ENV_ID:
+        # on its own line before the bar, which sits at 0 while the kernels compile
+        from drlth.sim.kernel_cache import announce_compile
+
+        announce_compile()
     bar = None
     if progress:
         from tqdm import tqdm

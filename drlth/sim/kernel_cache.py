@@ -18,6 +18,16 @@ The digest is taken when :func:`install` runs, so entries written by a process t
 started before an edit carry the digest of the sources it runs and do not pass for the
 new ones either. Functions outside the package keep Numba's own stamps; with
 ``NUMBA_CACHE_LOCATOR_CLASSES`` set, Numba's choice of locators is left alone.
+
+Where the entries live: in ``$NUMBA_CACHE_DIR`` when that is set (Numba's user-provided
+locator, checked first), else in the ``__pycache__`` folders beside the kernel files.
+
+The first run of a checkout (or the first after an edit of a kernel) compiles the
+simulator's kernels before its first step, which takes a while and shows nothing: a
+progress bar sits at 0. :func:`announce_compile` (called when a
+:class:`~drlth.sim.world.World` is built, and by ``drlth eval`` before its progress bar)
+prints one line on stderr when the cache holds no entry of the fused step for the
+current sources (:func:`kernels_cached`: one small file read, no compilation).
 """
 
 from __future__ import annotations
@@ -32,6 +42,19 @@ PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 
 _DECORATOR = re.compile(rb"^[ \t]*@(numba\.)?njit\b", re.MULTILINE)
 _INSTALLED: dict[Path, str] = {}  # root -> the digest its entries carry
+
+#: Seconds a first run compiles for, on the 2-core machine of docs/ARCHITECTURE.md
+#: ("First run"), rounded up: the figure :data:`COMPILE_NOTICE` quotes.
+FIRST_COMPILE_S = 60
+
+#: The line :func:`announce_compile` prints.
+COMPILE_NOTICE = (
+    f"drlth: compiling the simulator kernels (first run only, about {FIRST_COMPILE_S} s)..."
+)
+
+#: Environment variable: ``0`` silences :func:`announce_compile`. Set to ``0`` once the
+#: line is printed, so that worker processes started afterwards do not print it again.
+NOTICE_ENV = "DRLTH_COMPILE_NOTICE"
 
 
 def kernel_sources_digest(root: str | Path = PACKAGE_ROOT) -> str:
@@ -98,3 +121,36 @@ def install(root: str | Path = PACKAGE_ROOT) -> str | None:
     classes[0:0] = _package_locators(root, digest)
     _INSTALLED[root] = digest
     return digest
+
+
+def kernels_cached(dispatchers=None) -> bool | None:
+    """Whether every one of ``dispatchers`` (default: the fused step
+    :func:`~drlth.sim.physics.physics_step` and the sensors' reset kernel) has an entry in
+    Numba's cache for the current sources: its index file exists and carries the current
+    stamp (for the package's kernels, the digest of :func:`install`). Reads one small file
+    each and compiles nothing. ``None`` when it cannot tell (caching off, or a Numba whose
+    cache internals differ)."""
+    if dispatchers is None:
+        from drlth.sim.physics import physics_step
+        from drlth.sim.sensors.rig import observe_batch
+
+        dispatchers = (physics_step, observe_batch)
+    try:
+        return all(bool(d._cache._cache_file._load_index()) for d in dispatchers)
+    except Exception:  # noqa: BLE001 (private Numba API: unknown means no notice)
+        return None
+
+
+def announce_compile(file=None, dispatchers=None) -> bool:
+    """Print :data:`COMPILE_NOTICE` on ``file`` (default stderr) when the kernels are not
+    cached (:func:`kernels_cached` is False), once per process and its later children
+    (:data:`NOTICE_ENV`). Returns whether it printed."""
+    import sys
+
+    if os.environ.get(NOTICE_ENV) == "0":
+        return False
+    if kernels_cached(dispatchers) is not False:
+        return False
+    os.environ[NOTICE_ENV] = "0"
+    print(COMPILE_NOTICE, file=file or sys.stderr, flush=True)
+    return True

@@ -28,9 +28,15 @@ from drlth.sim.geometry import (
 )
 from drlth.sim.rng import uniform
 
-WALK_PERM_SIDEWALK = 3  # drlth.sim.walkers.PERM_SIDEWALK
-WALK_PERM_ROAD = 4  # drlth.sim.walkers.PERM_ROAD
+# Integer constants the kernels pass on are int64 values, not Python ints: Numba compiles a
+# callee once per literal argument value (point_walkable, uniform), each a compile of its own.
+WALK_PERM_SIDEWALK = np.int64(3)  # drlth.sim.walkers.PERM_SIDEWALK
+WALK_PERM_ROAD = np.int64(4)  # drlth.sim.walkers.PERM_ROAD
 WALK_MAX_CROSSING_M = 10.0  # longest stretch of road a crossing leg may run over [m]
+# the counters of a goal's draws (uniform's last argument)
+DRAW_GOAL_RADIUS = np.int64(0)
+DRAW_GOAL_ANGLE = np.int64(1)
+DRAW_GOAL_CROSS = np.int64(2)
 
 
 @njit(cache=True)
@@ -162,7 +168,9 @@ def integrate_env(
         nx = ped_pos[e, i, 0] + ped_vel[e, i, 0] * dt
         ny = ped_pos[e, i, 1] + ped_vel[e, i, 1] * dt
         r = ped_radius[e, i]
-        ok = disc_walkable(nx, ny, r, walkable, ox, oy, res, ped_level[e, i])
+        # float64 and int64 arguments, as every caller passes (one compile); exact: r only
+        # meets float64 values there
+        ok = disc_walkable(nx, ny, np.float64(r), walkable, ox, oy, res, np.int64(ped_level[e, i]))
         if ok:
             for j in range(static_box.shape[1]):
                 if static_active[e, j]:
@@ -172,7 +180,8 @@ def integrate_env(
                     reach = r + b[3] + b[4] + 1.0
                     if abs(nx - b[0]) > reach or abs(ny - b[1]) > reach:
                         continue
-                    if disc_box_distance(nx, ny, r, b[0], b[1], b[2], b[3], b[4]) < 0.0:
+                    d = disc_box_distance(nx, ny, np.float64(r), b[0], b[1], b[2], b[3], b[4])
+                    if d < 0.0:
                         ok = False
                         break
         if ok:
@@ -231,8 +240,9 @@ def goals_env(
         gy = ped_home[e, i, 1]
         for _ in range(16):
             goal_count[e, i] += 1
-            rr = ped_wander[e, i] * math.sqrt(uniform(seeds[e], i, goal_count[e, i], 0))
-            aa = 2.0 * math.pi * uniform(seeds[e], i, goal_count[e, i], 1)
+            u = uniform(seeds[e], i, goal_count[e, i], DRAW_GOAL_RADIUS)
+            rr = ped_wander[e, i] * math.sqrt(u)
+            aa = 2.0 * math.pi * uniform(seeds[e], i, goal_count[e, i], DRAW_GOAL_ANGLE)
             cx = ped_home[e, i, 0] + rr * math.cos(aa)
             cy = ped_home[e, i, 1] + rr * math.sin(aa)
             if point_allowed(cx, cy, walkable, ox, oy, res):
@@ -306,13 +316,16 @@ def sidewalk_goal(
     hx = ped_home[e, i, 0]
     hy = ped_home[e, i, 1]
     goal_count[e, i] += 1
-    cross = uniform(seeds[e], i, goal_count[e, i], 2) < cross_factor
-    # on the road when any part of its body overlaps a road cell
-    on_road = not disc_walkable(px, py, radius, levels, ox, oy, res, WALK_PERM_SIDEWALK)
+    cross = uniform(seeds[e], i, goal_count[e, i], DRAW_GOAL_CROSS) < cross_factor
+    # on the road when any part of its body overlaps a road cell (float64 arguments, as
+    # every caller passes: one compile; exact, x, y and r only meet float64 values there)
+    on_road = not disc_walkable(
+        np.float64(px), np.float64(py), np.float64(radius), levels, ox, oy, res, WALK_PERM_SIDEWALK
+    )
     home_level = 1
     for lv in range(1, WALK_PERM_ROAD + 1):
         home_level = lv
-        if point_walkable(hx, hy, levels, ox, oy, res, lv):
+        if point_walkable(np.float64(hx), np.float64(hy), levels, ox, oy, res, lv):
             break
     for phase in range(2 if cross else 1):
         want_cross = cross and phase == 0
@@ -322,8 +335,8 @@ def sidewalk_goal(
         radius = ped_wander[e, i] * (2.0 if want_cross else 1.0)
         for _ in range(16):
             goal_count[e, i] += 1
-            rr = radius * math.sqrt(uniform(seeds[e], i, goal_count[e, i], 0))
-            aa = 2.0 * math.pi * uniform(seeds[e], i, goal_count[e, i], 1)
+            rr = radius * math.sqrt(uniform(seeds[e], i, goal_count[e, i], DRAW_GOAL_RADIUS))
+            aa = 2.0 * math.pi * uniform(seeds[e], i, goal_count[e, i], DRAW_GOAL_ANGLE)
             cx = hx + rr * math.cos(aa)
             cy = hy + rr * math.sin(aa)
             if not point_walkable(cx, cy, levels, ox, oy, res, home_level):

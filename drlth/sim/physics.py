@@ -28,29 +28,6 @@ from drlth.sim.sensors.rig import observe_env
 from drlth.sim.traffic.kernels import traffic_env, traffic_scratch
 
 
-@njit(cache=True)
-def _orca_env(e, pos, vel, radius, active, c):
-    (pref, max_speed, ext_pos, ext_vel, ext_radius, ext_active, ignore,
-     o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
-     nd, mn, th, tho, dt, out, lines, nbi, nbd, onb, onb_d, stack) = c  # fmt: skip
-    # every agent sees its neighbours' old velocities: into out, then copied
-    orca_env(
-        e, pos, vel, pref, radius, max_speed, active,
-        ext_pos, ext_vel, ext_radius, ext_active, ignore,
-        o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
-        nd, mn, th, tho, dt, out, lines[e], nbi[e], nbd[e], onb[e], onb_d[e], stack[e],
-    )  # fmt: skip
-    for i in range(pos.shape[1]):
-        vel[e, i, 0] = out[e, i, 0]
-        vel[e, i, 1] = out[e, i, 1]
-
-
-@njit(cache=True)
-def _sense_env(e, pose, discs, boxes, s):
-    # s: the rest of observe_env's arguments, in its order (see physics_step's ``sensor``)
-    observe_env(e, pose, discs, boxes, *s)
-
-
 @njit(cache=True, parallel=True)
 def physics_step(
     crowd,
@@ -144,7 +121,20 @@ def physics_step(
         hi = (c + 1) * n_env // n_chunks
         for e in range(lo, hi):
             if crowd is not None:
-                _orca_env(e, ped_pos, ped_vel, ped_radius, ped_active, crowd)
+                (pref, max_speed, ext_pos, ext_vel, ext_radius, ext_active, ignore,
+                 o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
+                 nd, mn, th, tho, dt, out, lines, nbi, nbd, onb, onb_d, stack) = crowd  # fmt: skip
+                # every agent sees its neighbours' old velocities: into out, then copied
+                orca_env(
+                    e, ped_pos, ped_vel, pref, ped_radius, max_speed, ped_active,
+                    ext_pos, ext_vel, ext_radius, ext_active, ignore,
+                    o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
+                    nd, mn, th, tho, dt, out,
+                    lines[e], nbi[e], nbd[e], onb[e], onb_d[e], stack[e],
+                )  # fmt: skip
+                for i in range(mp):
+                    ped_vel[e, i, 0] = out[e, i, 0]
+                    ped_vel[e, i, 1] = out[e, i, 1]
             for i in range(mp):
                 blocked[e, i] = False
             for _ in range(n_sub):
@@ -195,4 +185,4 @@ def physics_step(
             )  # fmt: skip
         if sensor is not None:
             for e in range(lo, hi):
-                _sense_env(e, pose, discs, boxes, sensor)
+                observe_env(e, pose, discs, boxes, *sensor)

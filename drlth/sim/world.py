@@ -28,6 +28,7 @@ from numba import njit
 from drlth.errors import ConfigError, SpawnError
 from drlth.maps import load_town
 from drlth.maps.town import Surface
+from drlth.sim import kernel_cache
 from drlth.sim.crowd import build_obstacles, get_crowd_model
 from drlth.sim.crowd.orca import orca_scratch, orca_velocities
 from drlth.sim.geometry import COLLISION_CLASSES
@@ -210,6 +211,7 @@ class World:
     ) -> None:
         if num_envs < 1:
             raise ConfigError(f"num_envs must be >= 1, got {num_envs}")
+        kernel_cache.announce_compile()  # a cold cache compiles for a while: say so
         self.scenario = scenario
         self.config = cfg = config or WorldConfig()
         self.num_envs = E = int(num_envs)
@@ -663,7 +665,6 @@ class World:
             self.weather[envs],
             self.seed[envs],
             self.steps[envs],
-            parallel=len(envs) >= 4,  # a region's wake-up costs about one env's sensors
         )
         fpv[envs], bev[envs], ranges[envs] = out
 

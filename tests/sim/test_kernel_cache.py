@@ -77,3 +77,69 @@ def test_an_edited_callee_reaches_its_cached_caller(tmp_path):
     assert _run(tmp_path, install=True) == "1"
     (pkg / "callee.py").write_text(callee.format(value=2))
     assert _run(tmp_path, install=True) == "2"
+
+
+_NOTICE = """\
+import sys
+sys.path.insert(0, {root!r})
+from drlth.sim import kernel_cache
+from pkg.kern import f
+print("cached", kernel_cache.kernels_cached([f]))
+kernel_cache.announce_compile(sys.stdout, [f])
+kernel_cache.announce_compile(sys.stdout, [f])  # once only
+print("value", f())
+print("cached", kernel_cache.kernels_cached([f]))
+"""
+
+
+def _notice_run(tmp_path, cache_dir, **env) -> list[str]:
+    script = _NOTICE.format(root=str(tmp_path))
+    full = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir))
+    full.pop(kernel_cache.NOTICE_ENV, None)
+    full.update(env)
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=full, check=True
+    )
+    return out.stdout.strip().splitlines()
+
+
+def test_the_compile_notice_is_printed_on_a_cold_cache_only(tmp_path):
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    kern = "from numba import njit\n\n\n@njit(cache=True)\ndef f():\n    return 7\n"
+    (pkg / "kern.py").write_text(kern)
+    cache = tmp_path / "cache"
+    cold = _notice_run(tmp_path, cache)
+    assert cold == ["cached False", kernel_cache.COMPILE_NOTICE, "value 7", "cached True"]
+    assert any(cache.rglob("*.nbi"))  # NUMBA_CACHE_DIR is where the entries went
+    assert _notice_run(tmp_path, cache) == ["cached True", "value 7", "cached True"]
+    # silenced (and how a worker process started after the notice sees it)
+    quiet = _notice_run(tmp_path, tmp_path / "other", **{kernel_cache.NOTICE_ENV: "0"})
+    assert quiet == ["cached False", "value 7", "cached True"]
+
+
+def test_the_simulator_kernels_read_numba_cache_dir(tmp_path):
+    # an empty NUMBA_CACHE_DIR: the package's entries are looked up there, and found cold
+    script = (
+        "from drlth.sim import kernel_cache\n"
+        "from drlth.sim.physics import physics_step\n"
+        "print(physics_step._cache.cache_path)\n"
+        "print(kernel_cache.kernels_cached())\n"
+    )
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    out = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, env=env, check=True
+    ).stdout.split()
+    assert out[0].startswith(str(tmp_path)) and out[1] == "False"
+
+
+def test_a_stepped_env_leaves_its_kernels_cached():
+    # the default dispatchers are the ones a single env compiles: once it has run, a later
+    # process finds them and prints nothing
+    from drlth.envs import make
+
+    env = make("DRLTH/Town02-Task1-v0")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    assert kernel_cache.kernels_cached() is True

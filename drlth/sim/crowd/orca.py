@@ -42,7 +42,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from drlth.errors import ConfigError, SensorDataError
 from drlth.sim.crowd.obstacles import RVO_EPSILON, ObstacleSet, empty_obstacles, left_of
@@ -51,6 +51,10 @@ _ZERO = np.float32(0.0)
 _HALF = np.float32(0.5)
 _ONE = np.float32(1.0)
 _INF = np.float32(np.inf)
+# flags passed to the LP and line helpers: numpy booleans, not literals (a literal True
+# and False would compile each helper twice)
+_TRUE = np.bool_(True)
+_FALSE = np.bool_(False)
 
 
 @dataclass(frozen=True)
@@ -197,7 +201,7 @@ def _lp3(lines, n_lines, n_obst, begin, radius, rx, ry, proj):
                 proj[n_proj, 2] = qx
                 proj[n_proj, 3] = qy
                 n_proj += 1
-            fail, nx, ny = _lp2(proj, n_proj, radius, -diy, dix, True)
+            fail, nx, ny = _lp2(proj, n_proj, radius, -diy, dix, _TRUE)
             if fail >= n_proj:
                 rx = nx
                 ry = ny
@@ -663,7 +667,7 @@ def orca_env(
             k = xb[q]
             _agent_line(
                 px, py, vx, vy, r, ext_pos[e, k, 0], ext_pos[e, k, 1], ext_vel[e, k, 0],
-                ext_vel[e, k, 1], ext_radius[e, k], inv_th, inv_dt, _ONE, True, lines,
+                ext_vel[e, k, 1], ext_radius[e, k], inv_th, inv_dt, _ONE, _TRUE, lines,
                 n_lines,
             )  # fmt: skip
             n_lines += 1
@@ -698,14 +702,14 @@ def orca_env(
             )  # fmt: skip
             n_lines += 1
 
-        fail, rx, ry = _lp2(lines, n_lines, vmax, pref[e, i, 0], pref[e, i, 1], False)
+        fail, rx, ry = _lp2(lines, n_lines, vmax, pref[e, i, 0], pref[e, i, 1], _FALSE)
         if fail < n_lines:
             rx, ry = _lp3(lines, n_lines, n_obst, fail, vmax, rx, ry, proj)
         out[e, i, 0] = rx
         out[e, i, 1] = ry
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def _orca_kernel(
     pos, vel, pref, radius, max_speed, active,
     ext_pos, ext_vel, ext_radius, ext_active, ignore_robot,
@@ -716,8 +720,10 @@ def _orca_kernel(
     lines_all, nbi_all, nbd_all, onb_all, onb_d_all, stack_all = orca_scratch(
         n_env, o_pt.shape[1], max_neighbors
     )
-    # environments are independent: prange over them.
-    for e in prange(n_env):
+    # environments are independent. A serial loop: the world steps ORCA inside its own
+    # parallel region (drlth.sim.physics), this batched form serves direct calls and tests,
+    # and a second parallel kernel would only add its compile time.
+    for e in range(n_env):
         orca_env(
             e,
             pos, vel, pref, radius, max_speed, active,

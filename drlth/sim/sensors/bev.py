@@ -25,7 +25,7 @@ from numba import njit
 from drlth.sim.sensors.noise import draw, stream_key
 from drlth.sim.sensors.raster import mark_free_ground
 
-STREAM_BEV_FLIP = 6
+STREAM_BEV_FLIP = np.int64(6)  # (an int64, not a literal: one compile of stream_key)
 
 
 @dataclass(frozen=True)

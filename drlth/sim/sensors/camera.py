@@ -38,8 +38,9 @@ from drlth.sim.sensors.lidar import slab_2d
 from drlth.sim.sensors.noise import draw, stream_key
 from drlth.sim.sensors.raster import mark_free_ground, trace_occluders, trace_occluders4
 
-STREAM_CAM_MISS = 1
-STREAM_CAM_FLIP = 2
+# random streams: int64 values, not literals (one compile of stream_key for all streams)
+STREAM_CAM_MISS = np.int64(1)
+STREAM_CAM_FLIP = np.int64(2)
 
 
 @dataclass(frozen=True)
@@ -226,7 +227,10 @@ def fpv_render(
         if math.sqrt(qx * qx + qy * qy) - r > max_range:
             continue
         hgt = float(discs[i, 3])
-        u0, u1, v0, v1 = _bbox(qx, qy, r, r, hgt, cam_h, cp, sp, focal, ww, hh)
+        # float64 half-extents, as for the boxes (one compile of _bbox; exact: they are
+        # only added to the float64 centre)
+        rr = np.float64(r)
+        u0, u1, v0, v1 = _bbox(qx, qy, rr, rr, hgt, cam_h, cp, sp, focal, ww, hh)
         for vv in range(v0, v1 + 1):
             for uu in range(u0, u1 + 1):
                 if out[vv, uu] == 0:
@@ -361,7 +365,7 @@ def fpv_weather(out, pix, p_miss, any_miss, flip, seed, step):
     for q in range(pix.shape[0] if any_miss else 0):
         p = pix[q]
         pm = p_miss[p]
-        if pm > 0.0 and flat[p] == 1 and draw(key, p) < pm:
+        if pm > 0.0 and flat[p] == 1 and draw(key, np.int64(p)) < pm:
             flat[p] = 0
     if flip > 0.0:
         key = stream_key(seed, step, STREAM_CAM_FLIP)

@@ -191,9 +191,10 @@ def lidar_scan(x, y, yaw, discs, boxes, dir_c, dir_s, max_range, clear, ox, oy, 
             out[k] = t * res
 
 
-STREAM_DROPOUT = 3
-STREAM_SPURIOUS = 4
-STREAM_SPURIOUS_DIST = 5
+# random streams: int64 values, not literals (one compile of stream_key for all streams)
+STREAM_DROPOUT = np.int64(3)
+STREAM_SPURIOUS = np.int64(4)
+STREAM_SPURIOUS_DIST = np.int64(5)
 
 
 @njit(cache=True)

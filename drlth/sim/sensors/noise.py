@@ -17,12 +17,13 @@ from drlth.sim.rng import hash4, mix64
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _S11 = np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0  # 2^-53
+_NO_COUNTER = np.int64(0)  # hash4's last counter (an int64: no literal specialisation)
 
 
 @njit(cache=True)
 def stream_key(seed: np.uint64, step: np.int64, stream: np.int64) -> np.uint64:
     """Key of one random stream of one environment at one step."""
-    return hash4(seed, step, stream, 0)
+    return hash4(seed, step, stream, _NO_COUNTER)
 
 
 @njit(cache=True)

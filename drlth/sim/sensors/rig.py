@@ -1,6 +1,7 @@
 """SensorRig: LiDAR ranges, BEV map and FPV mask of many environments in one call.
 
-Per environment, in one Numba kernel (``prange`` over environments):
+Per environment, in one Numba function (:func:`observe_env`; the step's parallel region
+calls it for each env, :func:`observe_batch` for a few envs on the calling thread):
 
 1. LiDAR scan (exact agent and occluder hits) -> ranges [R];
 2. LiDAR weather (dropout, spurious returns) -> reported ranges + BEV visibility;
@@ -15,7 +16,7 @@ environment depends only on its own inputs, not on its slot in the batch.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from drlth.errors import MapError, SensorDataError
 from drlth.sim.sensors.bev import bev_flip, bev_render, bev_tables
@@ -112,54 +113,16 @@ def observe_env(
     fpv_weather(fpv[e], tpix, p_miss[w], miss_any[w], wtab[w, P_CAM_FLIP], sd, st)
 
 
-@njit(cache=True, parallel=True)
-def observe_batch(
-    pose,
-    discs,
-    boxes,
-    weather,
-    seed,
-    step,
-    wtab,
-    p_miss,
-    miss_any,
-    dir_c,
-    dir_s,
-    lidar_range,
-    bx,
-    by,
-    binner,
-    bix,
-    biy,
-    bidist,
-    bibeam,
-    bev_size,
-    bev_cell,
-    cam,
-    tdx,
-    tdy,
-    tdz,
-    ttg,
-    tpix,
-    tpgx,
-    tpgy,
-    tps,
-    tpray,
-    ray_c,
-    ray_s,
-    code,
-    clear,
-    ox,
-    oy,
-    res,
-    vis,
-    occ,
-    cells,
-    fpv,
-    bev,
-    ranges,
-):
-    """All sensors of E environments (see the module docstring).
+@njit(cache=True)
+def observe_batch(pose, *args):
+    """All sensors of E environments (see the module docstring), one after the other on
+    the calling thread. The step's parallel region renders them per env
+    (:func:`~drlth.sim.physics.physics_step`); what is left to this kernel (the first frame
+    of an episode, :meth:`SensorRig.observe`) is a few envs at a time, where waking the
+    worker threads would cost more than it saves, and one kernel for both compiles once.
+
+    Arguments, after ``pose``: discs, boxes, weather, seed, step, then
+    ``SensorRig.kernel_tables(E)``, then fpv, bev, ranges:
 
     :param pose: float64 [E, 3]; discs float32 [E, Md, 4]; boxes float32 [E, Mb, 6].
     :param weather: int64 [E] weather codes; seed uint64 [E]; step int64 [E].
@@ -171,60 +134,6 @@ def observe_batch(
         scratch (N >= the inner BEV cells and the valid FPV pixels).
     :param fpv: uint8 [E, H, W]; bev: uint8 [E, S, S]; ranges: float32 [E, R] outputs.
     """
-    for e in prange(pose.shape[0]):
-        observe_env(
-            e,
-            pose,
-            discs,
-            boxes,
-            weather,
-            seed,
-            step,
-            wtab,
-            p_miss,
-            miss_any,
-            dir_c,
-            dir_s,
-            lidar_range,
-            bx,
-            by,
-            binner,
-            bix,
-            biy,
-            bidist,
-            bibeam,
-            bev_size,
-            bev_cell,
-            cam,
-            tdx,
-            tdy,
-            tdz,
-            ttg,
-            tpix,
-            tpgx,
-            tpgy,
-            tps,
-            tpray,
-            ray_c,
-            ray_s,
-            code,
-            clear,
-            ox,
-            oy,
-            res,
-            vis,
-            occ,
-            cells,
-            fpv,
-            bev,
-            ranges,
-        )
-
-
-@njit(cache=True)
-def observe_serial(pose, *args):
-    """:func:`observe_batch` (the same arguments) on the calling thread only: for a few
-    envs, where waking the worker threads costs more than it saves."""
     for e in range(pose.shape[0]):
         observe_env(e, pose, *args)
 
@@ -360,9 +269,9 @@ class SensorRig:
         seed: np.ndarray,
         step: np.ndarray,
         out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
-        parallel: bool = True,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Render all sensors of E environments.
+        """Render all sensors of E environments (on the calling thread: a step renders them
+        in its parallel region, see :meth:`World.step <drlth.sim.world.World.step>`).
 
         :param pose: [E, 3] robot x, y [m], yaw [rad], world frame.
         :param discs: [E, Md, 4] x, y, radius, height (radius 0 = empty slot).
@@ -371,7 +280,6 @@ class SensorRig:
         :param seed: [E] uint64 per-environment seed of the perception errors.
         :param step: [E] int step counter (a new draw each step).
         :param out: optional buffers from :meth:`allocate`, written in place.
-        :param parallel: run the envs on the Numba threads (else on the calling thread).
         :returns: fpv uint8 [E, H, W], bev uint8 [E, S, S] (both {0, 1}),
             ranges float32 [E, R] [m].
         :raises SensorDataError: on wrong shapes, NaN, bad weather codes.
@@ -394,6 +302,7 @@ class SensorRig:
                     f"out buffer {name} must be a C-contiguous {np.dtype(dt).name} array of "
                     f"shape {shape}, got {a.dtype} {a.shape}"
                 )
-        kernel = observe_batch if parallel else observe_serial
-        kernel(pose, discs, boxes, weather, seed, step, *self.kernel_tables(e), fpv, bev, ranges)
+        observe_batch(
+            pose, discs, boxes, weather, seed, step, *self.kernel_tables(e), fpv, bev, ranges
+        )
         return fpv, bev, ranges

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from drlth.sim.geometry import disc_box_distance
 from drlth.sim.traffic.lanes import (
@@ -75,6 +75,11 @@ from drlth.sim.traffic.params import (
     V_SAMPLE_STEP,
     V_WHEELBASE_RATIO,
 )
+
+# _collect's ``alongside``: numpy booleans, not literals (a literal would compile the
+# candidate search once for the vehicles and once for the cyclists)
+_AHEAD = np.bool_(False)
+_ALONGSIDE = np.bool_(True)
 
 
 @njit(cache=True)
@@ -492,7 +497,7 @@ def traffic_env(
             ey,
             hw + vp[V_CORRIDOR_MARGIN] + 3.5,
             hw + vp[V_CORRIDOR_MARGIN],
-            False,
+            _AHEAD,
             px,
             py,
             pd,
@@ -621,7 +626,7 @@ def traffic_env(
             cy,
             0.5 * w + r + margin + 3.5,
             0.5 * w + r + margin,
-            True,
+            _ALONGSIDE,
             px,
             py,
             pd,
@@ -798,7 +803,7 @@ def traffic_env(
         cyc_d[e, i] = d1
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def traffic_step(
     lane_offsets,
     lane_xy,
@@ -851,7 +856,9 @@ def traffic_step(
     path_all, cand_all, src_all, near_all, blk_all, dec_all = traffic_scratch(
         n_env, veh_pos.shape[1], cyc_pos.shape[1], boxes.shape[1], discs.shape[1], vp, cp
     )
-    for e in prange(n_env):
+    # a serial loop: the world steps the traffic inside its own parallel region
+    # (drlth.sim.physics); this batched form serves direct calls and tests
+    for e in range(n_env):
         traffic_env(
             e,
             lane_offsets,

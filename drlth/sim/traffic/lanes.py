@@ -26,9 +26,10 @@ from drlth.errors import MapError
 from drlth.sim.rng import hash4
 
 #: Agent classes mixed into the successor hash, so vehicles and cyclists with the
-#: same index do not take the same turns.
-CLASS_VEHICLE = 1
-CLASS_CYCLIST = 2
+#: same index do not take the same turns. int64 values, not Python ints: a literal
+#: argument would compile the kernels it is passed to once per class.
+CLASS_VEHICLE = np.int64(1)
+CLASS_CYCLIST = np.int64(2)
 
 
 @dataclass(frozen=True)

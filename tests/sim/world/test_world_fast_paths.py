@@ -353,21 +353,6 @@ def test_route_progress_kernel_equals_the_array_code_and_world_wrong_way():
     assert seen.all()
 
 
-def test_serial_sensors_equal_the_parallel_kernel():
-    env = make_vec("DRLTH/Town01-Task1-v0", 6, history=1, weather="random")
-    env.reset(seed=9)
-    rng = np.random.default_rng(4)
-    for _ in range(4):
-        env.step(rng.uniform([0.0, -1.0], [2.0, 1.0], size=(6, 2)))
-    w = env.core.world
-    args = (w.robot_pose, w.discs, w.boxes, w.weather, w.seed, w.steps)
-    par = w.sensors.observe(*args)
-    ser = w.sensors.observe(*args, parallel=False)
-    for a, b in zip(par, ser):
-        np.testing.assert_array_equal(a, b)
-    assert par[0].any() and par[1].any()
-
-
 def test_uniform_as_low_plus_span_times_random_is_generator_uniform():
     # World._place_pedestrians draws uniforms this way: the same numbers and state
     rng_lo_hi = np.random.default_rng(1)
