@@ -28,83 +28,67 @@ from drlth.sim.sensors.rig import observe_env
 from drlth.sim.traffic.kernels import traffic_env, traffic_scratch
 
 
-@njit(cache=True, parallel=True)
-def physics_step(
-    crowd,
-    n_sub,
-    sub_dt,
-    pose,
-    v_cmd,
-    w_cmd,
-    robot_box,
-    ped,
-    ped_height,
-    goal_seed,
-    goal_reach,
-    walk_mode,
-    cross_factor,
-    static_box,
-    static_height,
-    static_active,
-    walkable,
-    drivable,
-    ox,
-    oy,
-    res,
-    graph,
-    veh,
-    cyc,
-    env_seed,
-    veh_height,
-    cyc_height,
-    vp,
-    cp,
-    discs,
-    boxes,
-    traffic_boxes,
-    traffic_box_vel,
-    collision,
-    min_ped,
-    sensor,
-    n_threads,
-):
-    """Advance every environment by ``n_sub`` physics sub-steps of ``sub_dt`` seconds.
+@njit(cache=True)
+def _orca_env(e, pos, vel, radius, active, c):
+    (pref, max_speed, ext_pos, ext_vel, ext_radius, ext_active, ignore,
+     o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
+     nd, mn, th, tho, dt, out, lines, nbi, nbd, onb, onb_d, stack) = c  # fmt: skip
+    # every agent sees its neighbours' old velocities: into out, then copied
+    orca_env(
+        e, pos, vel, pref, radius, max_speed, active,
+        ext_pos, ext_vel, ext_radius, ext_active, ignore,
+        o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
+        nd, mn, th, tho, dt, out, lines[e], nbi[e], nbd[e], onb[e], onb_d[e], stack[e],
+    )  # fmt: skip
+    for i in range(pos.shape[1]):
+        vel[e, i, 0] = out[e, i, 0]
+        vel[e, i, 1] = out[e, i, 1]
 
+
+@njit(cache=True)
+def _sense_env(e, pose, discs, boxes, s):
+    # s: the rest of observe_env's arguments, in its order (see physics_step's ``sensor``)
+    observe_env(e, pose, discs, boxes, *s)
+
+
+@njit(cache=True, parallel=True)
+def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor, n_threads):
+    """Advance every environment by ``params.n_sub`` physics sub-steps of
+    ``params.sub_dt`` seconds.
+
+    :param robot: :class:`~drlth.sim.state.Robot`, the pose in/out.
+    :param peds: :class:`~drlth.sim.state.Pedestrians`, in/out.
+    :param veh: :class:`~drlth.sim.state.Vehicles` and ``cyc``
+        :class:`~drlth.sim.state.Cyclists`, in/out.
+    :param lanes: :class:`~drlth.sim.state.LaneArrays` (``LaneGraph.arrays()``).
+    :param scene: :class:`~drlth.sim.state.Scene`: static obstacles and grids
+        (``walkable`` holds the walk levels).
+    :param params: :class:`~drlth.sim.state.StepParams`.
+    :param buf: :class:`~drlth.sim.state.StepBuffers`: the sensor primitives, rewritten
+        after every sub-step and at the end, the traffic's scratch boxes, and the step's
+        first collision class and smallest pedestrian distance, in/out.
     :param crowd: ``None`` (the pedestrians' velocities are already set), or first set
         them with ORCA, as :func:`~drlth.sim.crowd.orca.orca_velocities` would: (pref,
         max_speed, ext_pos, ext_vel, ext_radius, ext_active, ignore_robot, the eleven
         obstacle arrays, neighbor_dist, max_neighbors, time_horizon, time_horizon_obst,
         dt, out scratch [E, Mp, 2], ``orca_scratch(E, ...)``...).
-
-    :param pose: float64 [E, 3] robot pose, in/out; ``v_cmd``, ``w_cmd`` float64 [E].
-    :param robot_box: (half length, half width, height) of the robot [m].
-    :param ped: (pos, vel, radius, active, blocked, goal, home, wander, standing,
-        goal_count, level) arrays of the pedestrians [E, Mp, ...], in/out.
-    :param goal_seed: uint64 [E] seeds of the pedestrian goal draws.
-    :param walk_mode: 0 road crowd, 1 CARLA-like sidewalk walkers
-        (:mod:`drlth.sim.walkers`); ``cross_factor`` the share of legs that cross
-        the road between crossings. ``walkable`` holds the walk levels.
-    :param graph: the eight lane-graph arrays (``LaneGraph.arrays()``).
-    :param veh: (lane, s, nchg, pos, yaw, speed, length, width, vdes, active) [E, Mv, ...].
-    :param cyc: (lane, s, nchg, d, pos, yaw, speed, vdes, radius, active) [E, Mc, ...].
-    :param discs: float32 [E, Mp + Mc, 4] and ``boxes`` float32 [E, Mv + Ms, 6]: the sensor
-        primitives, rewritten after every sub-step and at the end.
-    :param traffic_boxes: float32 [E, 1 + Ms, 6] scratch (what the traffic sees besides
-        itself: the robot box, then the static boxes) with velocities ``traffic_box_vel``.
-    :param collision: int8 [E] first collision class of the step, in/out;
-        ``min_ped`` float64 [E] smallest pedestrian distance, in/out.
     :param sensor: ``None``, or render every env's sensors at the end of the step, as
         :func:`~drlth.sim.sensors.rig.observe_batch` would: (weather, seed, step,
         ``SensorRig.kernel_tables(E)``..., fpv, bev, ranges).
     :param n_threads: Numba threads of the caller (``numba.get_num_threads()``): the envs
         are split into that many chunks of consecutive envs, one per thread.
     """
-    hl, hw, rh = robot_box
-    ped_pos, ped_vel, ped_radius, ped_active, blocked = ped[:5]
-    goal, home, wander, standing, count, level = ped[5:]
-    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length, succ_offsets, succ = graph
-    v_lane, v_s, v_nchg, v_pos, v_yaw, v_speed, v_length, v_width, v_vdes, v_active = veh
-    c_lane, c_s, c_nchg, c_d, c_pos, c_yaw, c_speed, c_vdes, c_radius, c_active = cyc
+    # the groups' arrays as locals before the parallel loop: its body (compiled into a
+    # gufunc) then sees arrays, as the stage functions take them
+    pose, v_cmd, w_cmd, hl, hw, rh = robot
+    ped_pos, ped_vel, ped_radius, ped_active, blocked = peds[:5]
+    goal, home, wander, standing, count, level = peds[5:]
+    v_pos, v_yaw, v_length, v_width, v_active = veh.pos, veh.yaw, veh.length, veh.width, veh.active
+    c_pos, c_radius, c_active = cyc.pos, cyc.radius, cyc.active
+    static_box, static_height, static_active, walkable, drivable, ox, oy, res = scene
+    n_sub, sub_dt, ped_height, goal_seed, goal_reach, walk_mode, cross_factor = params[:7]
+    env_seed, veh_height, cyc_height, vp, cp = params[7:]
+    discs, boxes, traffic_boxes, traffic_box_vel, collision, min_ped = buf
     n_env, mp = ped_active.shape
     mv = v_pos.shape[1]
     ms = static_active.shape[1]
@@ -121,20 +105,7 @@ def physics_step(
         hi = (c + 1) * n_env // n_chunks
         for e in range(lo, hi):
             if crowd is not None:
-                (pref, max_speed, ext_pos, ext_vel, ext_radius, ext_active, ignore,
-                 o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
-                 nd, mn, th, tho, dt, out, lines, nbi, nbd, onb, onb_d, stack) = crowd  # fmt: skip
-                # every agent sees its neighbours' old velocities: into out, then copied
-                orca_env(
-                    e, ped_pos, ped_vel, pref, ped_radius, max_speed, ped_active,
-                    ext_pos, ext_vel, ext_radius, ext_active, ignore,
-                    o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
-                    nd, mn, th, tho, dt, out,
-                    lines[e], nbi[e], nbd[e], onb[e], onb_d[e], stack[e],
-                )  # fmt: skip
-                for i in range(mp):
-                    ped_vel[e, i, 0] = out[e, i, 0]
-                    ped_vel[e, i, 1] = out[e, i, 1]
+                _orca_env(e, ped_pos, ped_vel, ped_radius, ped_active, crowd)
             for i in range(mp):
                 blocked[e, i] = False
             for _ in range(n_sub):
@@ -160,10 +131,7 @@ def physics_step(
                     for k in range(6):
                         traffic_boxes[e, 1 + j, k] = boxes[e, mv + j, k]
                 traffic_env(
-                    e, lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length,
-                    succ_offsets, succ, env_seed, sub_dt,
-                    v_lane, v_s, v_nchg, v_pos, v_yaw, v_speed, v_length, v_width, v_vdes, v_active,
-                    c_lane, c_s, c_nchg, c_d, c_pos, c_yaw, c_speed, c_vdes, c_radius, c_active,
+                    e, lanes, env_seed, sub_dt, veh, cyc,
                     traffic_boxes, traffic_box_vel, ped_discs, ped_vel, vp, cp,
                     path[e], cand[e], src[e], near[e], blk[e], dec[e],
                 )  # fmt: skip
@@ -185,4 +153,4 @@ def physics_step(
             )  # fmt: skip
         if sensor is not None:
             for e in range(lo, hi):
-                observe_env(e, pose, discs, boxes, *sensor)
+                _sense_env(e, pose, discs, boxes, sensor)

@@ -49,6 +49,7 @@ from drlth.sim.scenario import (
 )
 from drlth.sim.sensors import SensorConfig, SensorRig
 from drlth.sim.sensors.config import Weather
+from drlth.sim.state import Pedestrians, Robot, Scene, StepBuffers, StepParams
 from drlth.sim.traffic.lanes import LaneGraph
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
 from drlth.sim.traffic.spawn import spawn_cyclists, spawn_vehicles, write_env
@@ -535,11 +536,41 @@ class World:
             self.discs, self.boxes,
         )  # fmt: skip
 
-    def _ped_arrays(self) -> tuple[np.ndarray, ...]:
-        return (
+    def _ped_arrays(self) -> Pedestrians:
+        return Pedestrians(
             self.ped_pos, self.ped_vel, self.ped_radius, self.ped_active, self.ped_blocked,
             self.ped_goal, self.ped_home, self.ped_wander, self.ped_standing,
             self.ped_goal_count, self.ped_level,
+        )  # fmt: skip
+
+    def _physics_groups(
+        self, v_cmd: np.ndarray, w_cmd: np.ndarray, collision: np.ndarray, min_ped: np.ndarray
+    ) -> tuple:
+        """The named groups :func:`~drlth.sim.physics.physics_step` takes before ``crowd``:
+        robot (with the commands ``v_cmd``, ``w_cmd`` [E]), pedestrians, vehicles,
+        cyclists, lanes, scene, parameters and buffers (``collision`` int8 [E] and
+        ``min_ped`` float64 [E] written in place)."""
+        cfg = self.config
+        tr = self.traffic
+        robot = Robot(
+            self.robot_pose, v_cmd, w_cmd,
+            0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height,
+        )  # fmt: skip
+        scene = Scene(
+            self.static_box, self.static_height, self.static_active,
+            self.walkable, self.drivable, self.ox, self.oy, self.res,
+        )  # fmt: skip
+        params = StepParams(
+            self.n_sub, self.sub_dt, cfg.ped_height, self.seed, 0.5, self.walk_mode,
+            self.scenario.cross_factor, tr.env_seed, VEHICLE_HEIGHT, CYCLIST_HEIGHT,
+            self._vehicle_params, self._cyclist_params,
+        )  # fmt: skip
+        buf = StepBuffers(
+            self.discs, self.boxes, self._traffic_boxes, self._traffic_box_vel, collision, min_ped
+        )
+        return (
+            robot, self._ped_arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(),
+            self.graph.arrays(), scene, params, buf,
         )  # fmt: skip
 
     def step(self, action: np.ndarray, sense_into: tuple | None = None) -> StepOutcome:
@@ -565,7 +596,6 @@ class World:
         crowd = self._crowd()
         collision = np.zeros(E, np.int8)
         min_ped = np.full(E, np.inf)
-        tr = self.traffic
         # the step counter first: the sensors' draws of this step use the new count
         self.steps += 1
         self.time += cfg.control_dt
@@ -578,17 +608,11 @@ class World:
                 + (fpv, bev, ranges)
             )
         physics_step(
-            crowd, self.n_sub, self.sub_dt, self.robot_pose, v_cmd, w_cmd,
-            (0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height),
-            self._ped_arrays(), self.config.ped_height, self.seed, 0.5,
-            self.walk_mode, self.scenario.cross_factor,
-            self.static_box, self.static_height, self.static_active,
-            self.walkable, self.drivable, self.ox, self.oy, self.res,
-            self.graph.arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(), tr.env_seed,
-            VEHICLE_HEIGHT, CYCLIST_HEIGHT, self._vehicle_params, self._cyclist_params,
-            self.discs, self.boxes, self._traffic_boxes, self._traffic_box_vel,
-            collision, min_ped, sensor, numba.get_num_threads(),
-        )  # fmt: skip
+            *self._physics_groups(v_cmd, w_cmd, collision, min_ped),
+            crowd,
+            sensor,
+            numba.get_num_threads(),
+        )
         d_target = np.empty(E)
         d_new = np.empty(E)
         switched = np.empty(E, bool)

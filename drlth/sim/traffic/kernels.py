@@ -357,52 +357,16 @@ def traffic_scratch(n_env, mv, mc, mb, md, vp, cp):
 
 @njit(cache=True)
 def traffic_env(
-    e,
-    lane_offsets,
-    lane_xy,
-    lane_s,
-    lane_yaw,
-    lane_width,
-    lane_length,
-    succ_offsets,
-    succ,
-    env_seed,
-    dt,
-    veh_lane,
-    veh_s,
-    veh_nchg,
-    veh_pos,
-    veh_yaw,
-    veh_speed,
-    veh_length,
-    veh_width,
-    veh_vdes,
-    veh_active,
-    cyc_lane,
-    cyc_s,
-    cyc_nchg,
-    cyc_d,
-    cyc_pos,
-    cyc_yaw,
-    cyc_speed,
-    cyc_vdes,
-    cyc_radius,
-    cyc_active,
-    boxes,
-    box_vel,
-    discs,
-    disc_vel,
-    vp,
-    cp,
-    path,
-    cand,
-    src,
-    near,
-    blk,
-    dec,
-):
+    e, lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel, vp, cp,
+    path, cand, src, near, blk, dec,
+):  # fmt: skip
     """Environment ``e``'s part of :func:`traffic_step` (arguments as there), with its row
     of :func:`traffic_scratch`. Environments are independent: callers run them in parallel."""
+    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length, succ_offsets, succ = lanes
+    veh_lane, veh_s, veh_nchg, veh_pos, veh_yaw = veh[:5]
+    veh_speed, veh_length, veh_width, veh_vdes, veh_active = veh[5:]
+    cyc_lane, cyc_s, cyc_nchg, cyc_d, cyc_pos = cyc[:5]
+    cyc_yaw, cyc_speed, cyc_vdes, cyc_radius, cyc_active = cyc[5:]
     mv = veh_pos.shape[1]
     mc = cyc_pos.shape[1]
     kv = int(vp[V_LOOKAHEAD] / vp[V_SAMPLE_STEP]) + 2
@@ -804,103 +768,29 @@ def traffic_env(
 
 
 @njit(cache=True)
-def traffic_step(
-    lane_offsets,
-    lane_xy,
-    lane_s,
-    lane_yaw,
-    lane_width,
-    lane_length,
-    succ_offsets,
-    succ,
-    env_seed,
-    dt,
-    veh_lane,
-    veh_s,
-    veh_nchg,
-    veh_pos,
-    veh_yaw,
-    veh_speed,
-    veh_length,
-    veh_width,
-    veh_vdes,
-    veh_active,
-    cyc_lane,
-    cyc_s,
-    cyc_nchg,
-    cyc_d,
-    cyc_pos,
-    cyc_yaw,
-    cyc_speed,
-    cyc_vdes,
-    cyc_radius,
-    cyc_active,
-    boxes,
-    box_vel,
-    discs,
-    disc_vel,
-    vp,
-    cp,
-):
+def traffic_step(lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel, vp, cp):
     """Advance vehicles and cyclists of E envs by ``dt`` seconds, in place.
 
-    Shapes: vehicles ``veh_*`` [E, Mv] (``veh_pos`` [E, Mv, 2]); cyclists
-    ``cyc_*`` [E, Mc] (``cyc_pos`` [E, Mc, 2]); other obstacles ``boxes``
+    Shapes: vehicles [E, Mv] (``veh.pos`` [E, Mv, 2]); cyclists [E, Mc]
+    (``cyc.pos`` [E, Mc, 2]); other obstacles ``boxes``
     [E, Mb, 6] (cx, cy, yaw, hl, hw, h; hl 0 = unused: robot, static obstacles)
     with world velocities ``box_vel`` [E, Mb, 2], ``discs`` [E, Md, 4]
     (x, y, r, h; r 0 = unused: pedestrians) with ``disc_vel`` [E, Md, 2];
     ``env_seed`` [E] uint64 seeds the turn choices; ``vp`` / ``cp`` parameter
     vectors (``VehicleParams.as_array()`` / ``CyclistParams.as_array()``).
+
+    :param lanes: :class:`~drlth.sim.state.LaneArrays` (``LaneGraph.arrays()``).
+    :param veh: :class:`~drlth.sim.state.Vehicles`, ``cyc``
+        :class:`~drlth.sim.state.Cyclists`: in/out.
     """
-    n_env = veh_pos.shape[0]
+    n_env = veh.pos.shape[0]
     path_all, cand_all, src_all, near_all, blk_all, dec_all = traffic_scratch(
-        n_env, veh_pos.shape[1], cyc_pos.shape[1], boxes.shape[1], discs.shape[1], vp, cp
+        n_env, veh.pos.shape[1], cyc.pos.shape[1], boxes.shape[1], discs.shape[1], vp, cp
     )
     # a serial loop: the world steps the traffic inside its own parallel region
     # (drlth.sim.physics); this batched form serves direct calls and tests
     for e in range(n_env):
         traffic_env(
-            e,
-            lane_offsets,
-            lane_xy,
-            lane_s,
-            lane_yaw,
-            lane_width,
-            lane_length,
-            succ_offsets,
-            succ,
-            env_seed,
-            dt,
-            veh_lane,
-            veh_s,
-            veh_nchg,
-            veh_pos,
-            veh_yaw,
-            veh_speed,
-            veh_length,
-            veh_width,
-            veh_vdes,
-            veh_active,
-            cyc_lane,
-            cyc_s,
-            cyc_nchg,
-            cyc_d,
-            cyc_pos,
-            cyc_yaw,
-            cyc_speed,
-            cyc_vdes,
-            cyc_radius,
-            cyc_active,
-            boxes,
-            box_vel,
-            discs,
-            disc_vel,
-            vp,
-            cp,
-            path_all[e],
-            cand_all[e],
-            src_all[e],
-            near_all[e],
-            blk_all[e],
-            dec_all[e],
-        )
+            e, lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel, vp, cp,
+            path_all[e], cand_all[e], src_all[e], near_all[e], blk_all[e], dec_all[e],
+        )  # fmt: skip

@@ -24,6 +24,7 @@ from numba import njit
 
 from drlth.errors import MapError
 from drlth.sim.rng import hash4
+from drlth.sim.state import LaneArrays
 
 #: Agent classes mixed into the successor hash, so vehicles and cyclists with the
 #: same index do not take the same turns. int64 values, not Python ints: a literal
@@ -155,9 +156,9 @@ class LaneGraph:
             lane_in_junction=np.zeros(n, bool) if in_junction is None else np.array(in_junction),
         )
 
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        """The eight arrays the kernels take, in their order."""
-        return (
+    def arrays(self) -> LaneArrays:
+        """The eight arrays the kernels take."""
+        return LaneArrays(
             self.lane_offsets,
             self.lane_xy,
             self.lane_s,

@@ -15,6 +15,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from drlth.errors import SensorDataError
+from drlth.sim.state import Cyclists, Vehicles
 from drlth.sim.traffic.kernels import traffic_step
 from drlth.sim.traffic.lanes import LaneGraph
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
@@ -80,18 +81,16 @@ class TrafficState:
         """A deep copy."""
         return TrafficState(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 
-    def vehicle_arrays(self) -> tuple[np.ndarray, ...]:
-        """The vehicle arrays in the kernels' order: lane, s, nchg, pos, yaw, speed, length,
-        width, vdes, active."""
-        return (
+    def vehicle_arrays(self) -> Vehicles:
+        """The vehicle arrays, as the kernels take them."""
+        return Vehicles(
             self.veh_lane, self.veh_s, self.veh_nchg, self.veh_pos, self.veh_yaw,
             self.veh_speed, self.veh_length, self.veh_width, self.veh_vdes, self.veh_active,
         )  # fmt: skip
 
-    def cyclist_arrays(self) -> tuple[np.ndarray, ...]:
-        """The cyclist arrays in the kernels' order: lane, s, nchg, d, pos, yaw, speed, vdes,
-        radius, active."""
-        return (
+    def cyclist_arrays(self) -> Cyclists:
+        """The cyclist arrays, as the kernels take them."""
+        return Cyclists(
             self.cyc_lane, self.cyc_s, self.cyc_nchg, self.cyc_d, self.cyc_pos, self.cyc_yaw,
             self.cyc_speed, self.cyc_vdes, self.cyc_radius, self.cyc_active,
         )  # fmt: skip
@@ -173,35 +172,8 @@ def step_traffic(
         cp = cp.as_array()
     if not (dt > 0.0 and math.isfinite(dt)):
         raise SensorDataError(f"dt must be a positive number of seconds, got {dt}")
-    s = state
     traffic_step(
-        *graph.arrays(),
-        s.env_seed,
-        float(dt),
-        s.veh_lane,
-        s.veh_s,
-        s.veh_nchg,
-        s.veh_pos,
-        s.veh_yaw,
-        s.veh_speed,
-        s.veh_length,
-        s.veh_width,
-        s.veh_vdes,
-        s.veh_active,
-        s.cyc_lane,
-        s.cyc_s,
-        s.cyc_nchg,
-        s.cyc_d,
-        s.cyc_pos,
-        s.cyc_yaw,
-        s.cyc_speed,
-        s.cyc_vdes,
-        s.cyc_radius,
-        s.cyc_active,
-        boxes,
-        np.asarray(box_vel, np.float32),
-        discs,
-        np.asarray(disc_vel, np.float32),
-        vp,
-        cp,
-    )
+        graph.arrays(), state.env_seed, float(dt), state.vehicle_arrays(),
+        state.cyclist_arrays(), boxes, np.asarray(box_vel, np.float32), discs,
+        np.asarray(disc_vel, np.float32), vp, cp,
+    )  # fmt: skip

@@ -16,7 +16,7 @@ from drlth.envs import make_vec
 from drlth.sim.crowd.orca import orca_velocities
 from drlth.sim.kernels import goals_env, integrate_env, robot_env
 from drlth.sim.physics import physics_step
-from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, step_traffic
+from drlth.sim.traffic.state import step_traffic
 
 STATE = (
     "robot_pose", "ped_pos", "ped_vel", "ped_pref", "ped_goal", "ped_goal_count", "ped_blocked",
@@ -80,8 +80,6 @@ def _reference_step(w, v_cmd, w_cmd):
 
 
 def _fused_step(w, v_cmd, w_cmd, n_threads):
-    cfg = w.config
-    tr = w.traffic
     E = w.num_envs
     collision = np.zeros(E, np.int8)
     min_ped = np.full(E, np.inf)
@@ -90,18 +88,7 @@ def _fused_step(w, v_cmd, w_cmd, n_threads):
     sensor = (w.weather, w.seed, w.steps) + w.sensors.kernel_tables(E) + out
     crowd = w._crowd()
     assert crowd is not None  # ORCA: computed inside the fused region
-    physics_step(
-        crowd,
-        w.n_sub, w.sub_dt, w.robot_pose, v_cmd, w_cmd,
-        (0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height),
-        w._ped_arrays(), cfg.ped_height, w.seed, 0.5, w.walk_mode, w.scenario.cross_factor,
-        w.static_box, w.static_height, w.static_active,
-        w.walkable, w.drivable, w.ox, w.oy, w.res,
-        w.graph.arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(), tr.env_seed,
-        VEHICLE_HEIGHT, CYCLIST_HEIGHT, w._vehicle_params, w._cyclist_params,
-        w.discs, w.boxes, w._traffic_boxes, w._traffic_box_vel,
-        collision, min_ped, sensor, n_threads,
-    )  # fmt: skip
+    physics_step(*w._physics_groups(v_cmd, w_cmd, collision, min_ped), crowd, sensor, n_threads)
     return collision, min_ped, out
 
 
