@@ -43,13 +43,11 @@ PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 _DECORATOR = re.compile(rb"^[ \t]*@(numba\.)?njit\b", re.MULTILINE)
 _INSTALLED: dict[Path, str] = {}  # root -> the digest its entries carry
 
-#: Seconds a first run compiles for, on the 2-core machine of docs/ARCHITECTURE.md
-#: ("First run"), rounded up: the figure :data:`COMPILE_NOTICE` quotes.
-FIRST_COMPILE_S = 60
-
-#: The line :func:`announce_compile` prints.
+#: The line :func:`announce_compile` prints. A cold 1-episode ``drlth eval`` spends about
+#: 100 s of CPU time compiling (``tools/numba_compiles.py``), on one core.
 COMPILE_NOTICE = (
-    f"drlth: compiling the simulator kernels (first run only, about {FIRST_COMPILE_S} s)..."
+    "drlth: compiling the simulator kernels (first run only: a minute or two, longer on a "
+    "busy machine)..."
 )
 
 #: Environment variable: ``0`` silences :func:`announce_compile`. Set to ``0`` once the
