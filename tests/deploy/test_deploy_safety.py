@@ -142,3 +142,29 @@ def test_decisions_do_not_depend_on_float_noise_of_the_clock():
         "none",
         "none",
     ]
+
+
+def test_cloud_to_points_equals_a_filter_by_filter_reference():
+    from drlth.deploy.config import Extrinsic
+    from drlth.deploy.safety import cloud_to_points
+
+    rng = np.random.default_rng(3)
+    pts = np.stack(
+        [rng.uniform(-15, 15, 5000), rng.uniform(-15, 15, 5000), rng.uniform(-1, 3, 5000)], 1
+    ).astype(np.float32)
+    pts[::97, 1] = np.nan
+    pts[::89, 0] = np.inf
+    pts[::83, 2] = -np.inf
+    pts[:50, :2] = rng.uniform(-0.3, 0.3, (50, 2))  # inside min_range
+    for ext in (None, Extrinsic(x=0.4, y=-0.2, z=0.8, yaw=0.3)):
+        p = pts.astype(np.float64)
+        p = p[np.isfinite(p).all(axis=1)]
+        p = p[np.hypot(p[:, 0], p[:, 1]) >= 0.5]
+        z = p[:, 2] + (ext.z if ext else 0.0)
+        p = p[(z >= 0.05) & (z <= 2.0)]
+        if ext is not None:
+            c, s = math.cos(ext.yaw), math.sin(ext.yaw)
+            p = np.stack([ext.x + c * p[:, 0] - s * p[:, 1], ext.y + s * p[:, 0] + c * p[:, 1]], 1)
+        out = cloud_to_points(pts, ext, 0.5, 0.05, 2.0)
+        assert out.shape == (len(p), 2) and len(p) > 1000
+        np.testing.assert_allclose(out, p[:, :2], rtol=0, atol=1e-12)
