@@ -79,16 +79,6 @@ def _stats(prefix: str, times: tuple[list[float], list[float]]) -> dict[str, flo
     }
 
 
-def _session(data: bytes, threads: int):
-    import onnxruntime as ort
-
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = threads
-    opts.inter_op_num_threads = 1
-    opts.log_severity_level = 3  # the exporter's shape hints of dynamic axes warn at every run
-    return ort.InferenceSession(data, opts, providers=["CPUExecutionProvider"])
-
-
 def _networks(args: argparse.Namespace):
     import torch
 
@@ -125,7 +115,10 @@ def run(args: argparse.Namespace, raw_sensors: Callable[[int, int], dict] | None
         raise ConfigError("--iters, --threads and --points must be >= 1 and --warmup >= 0")
     torch.set_num_threads(args.threads)
     erf_cfg, bev_cfg, erf_onnx, bev_onnx = _networks(args)
-    erf_s, bev_s = _session(erf_onnx, args.threads), _session(bev_onnx, args.threads)
+    from drlth.deploy.runtime import open_session
+
+    erf_s = open_session(erf_onnx, args.threads, quiet=True)
+    bev_s = open_session(bev_onnx, args.threads, quiet=True)
     rng = np.random.default_rng(args.seed)
     h, w = erf_cfg.image_height, erf_cfg.image_width
     n_in = min(args.warmup + args.iters, 64)

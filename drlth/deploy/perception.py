@@ -20,16 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _session(path, threads: int, providers):
-    import onnxruntime as ort
-
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = threads
-    opts.inter_op_num_threads = 1
-    opts.log_severity_level = 3  # shape hints of the dynamic axes warn at every run
-    data = path if isinstance(path, bytes) else str(path)
-    return ort.InferenceSession(data, opts, providers=list(providers))
+from drlth.deploy.runtime import open_session
 
 
 def resize_nearest(image: np.ndarray, height: int, width: int) -> np.ndarray:
@@ -49,7 +40,7 @@ class OnnxErfnet:
     """
 
     def __init__(self, path, threads: int = 1, providers=("CPUExecutionProvider",)) -> None:
-        self.session = _session(path, threads, providers)
+        self.session = open_session(path, threads, list(providers), quiet=True)
         inp = self.session.get_inputs()[0]
         if inp.name != "image" or len(inp.shape) != 4 or inp.shape[1] != 3:
             raise ValueError(f"not an exported ERFNet: input {inp.name!r} of shape {inp.shape}")
@@ -77,7 +68,7 @@ class OnnxBevnet:
     """
 
     def __init__(self, path, threads: int = 1, providers=("CPUExecutionProvider",)) -> None:
-        self.session = _session(path, threads, providers)
+        self.session = open_session(path, threads, list(providers), quiet=True)
         names = [i.name for i in self.session.get_inputs()]
         if names != ["points", "mask"]:
             raise ValueError(f"not an exported BEV network: inputs {names}")
