@@ -1,17 +1,19 @@
-# The few-labels regime of issue 15: 10 % of the frames labelled, all of them distilled.
-# Its baseline is the same file with `teacher: null` (the student then trains on the same
-# 10 % of frames, labels only): drlth perception train-student configs/perception/student_10pct.yaml
-#   --set teacher=null --out runs/student-10pct-labels-only
+# The few-labels regime of issue 15: 10 % of the frames labelled (64 of 640), all of them
+# distilled from the teacher. drlth perception train-student configs/perception/student_10pct.yaml
+#   --out runs/perception/student-10pct
+# Its baseline: configs/perception/student_10pct_labels_only.yaml (the same 64 frames, labels
+# only, as many optimizer steps).
 data:
-  root: data/perception/town02/camera        # drlth data export --out data/perception/town02
+  root: data/perception/town02/camera        # tools/perception_data.sh
   split: train
 val:
-  root: data/perception/town02-val/camera    # ... --split val --seed 1000 --out data/perception/town02-val
+  root: data/perception/town02-val/camera
   split: val
-teacher: runs/teacher
+teacher: runs/perception/teacher
 label_fraction: 0.1
 optim:
-  epochs: 30
+  epochs: 8
   batch_size: 16
   lr: 5.0e-4
 seed: 0
+log: {progress: false}
