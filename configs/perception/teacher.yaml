@@ -10,11 +10,11 @@ data:
 val:
   root: data/perception/town02-val/camera
   split: val
-image_size: [168, 168]        # the teacher works at twice the 84x84 student's resolution
+image_size: [128, 128]        # the teacher sees more pixels than the 84x84 student (168: 1.7x slower)
 labels: traversable           # or cityscapes (19 trainIds; network.num_labels: 19)
 # init: /path/to/segformer-b0-cityscapes   # a local save_pretrained folder (safetensors)
 optim:
-  epochs: 10
+  epochs: 6
   batch_size: 8
   lr: 4.0e-4
 seed: 0
