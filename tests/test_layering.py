@@ -25,7 +25,15 @@ PACKAGE = ROOT / "drlth"
 #: Bottom first. A module belongs to the longest prefix listed (``drlth`` alone is the package's
 #: ``__init__``); it may import its own layer and the layers below.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("drlth", "drlth.errors", "drlth.config", "drlth.paths", "drlth.seeds", "drlth.checkpoint"),
+    (
+        "drlth",
+        "drlth.errors",
+        "drlth.config",
+        "drlth.paths",
+        "drlth.seeds",
+        "drlth.checkpoint",
+        "drlth.onnxrt",
+    ),
     ("drlth.history",),
     ("drlth.maps",),
     ("drlth.sim",),
@@ -54,6 +62,7 @@ FORBIDDEN: tuple[tuple[str, str], ...] = (
 #: Packages that never import torch, not even inside a function.
 TORCH_FREE = (
     "drlth.errors",
+    "drlth.onnxrt",
     "drlth.config",
     "drlth.paths",
     "drlth.seeds",

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
+from pathlib import Path
 
 
 def register(sub) -> None:
@@ -33,6 +35,25 @@ def register(sub) -> None:
     p.add_argument("--task", nargs="+", type=int, help="tasks 1 and/or 2 (Table II)")
     p.add_argument("--density", nargs="+", type=float, help="normalised densities 0.0..0.5")
     p.add_argument("--weather", default="", help="weather: sunny, night, fog, rain")
+    p.add_argument(
+        "--perception",
+        choices=("geometric", "learned"),
+        default="geometric",
+        help="where the policy's masks come from: geometric (the simulator's, default) or "
+        "learned (--erfnet / --bevnet on the raw camera and LiDAR)",
+    )
+    p.add_argument(
+        "--erfnet",
+        metavar="PATH",
+        help="with --perception learned: ERFNet as .onnx, or a perception checkpoint or run "
+        "(exported to ONNX first), e.g. checkpoints/perception/erfnet",
+    )
+    p.add_argument(
+        "--bevnet",
+        metavar="PATH",
+        help="with --perception learned: the BEV network (as --erfnet), e.g. "
+        "checkpoints/perception/bevnet",
+    )
     p.add_argument("--episodes", type=int, default=20, help="episodes per cell (default 20)")
     p.add_argument("--seed-offset", type=int, default=0, help="first evaluation seed offset")
     p.add_argument(
@@ -55,17 +76,8 @@ def run(args) -> int:
 
     if args.out:
         output_dir(args.out, "--out folder")
-    from drlth.envs.registration import env_scenario
     from drlth.errors import ConfigError
-    from drlth.eval.records import json_record
-    from drlth.eval.runner import (
-        EnvSpec,
-        PolicySpec,
-        density_env_id,
-        evaluate,
-        task_env_id,
-        write_outputs,
-    )
+    from drlth.eval.runner import PolicySpec
 
     if args.policy:
         pspec = PolicySpec("planner", args.policy)
@@ -80,6 +92,63 @@ def run(args) -> int:
         kwargs["scenario"] = read_scenario_file(args.scenario)
     if args.crowd:
         kwargs["scenario"] = {**kwargs.get("scenario", {}), "crowd": args.crowd}
+    if args.perception == "geometric" and (args.erfnet or args.bevnet):
+        raise ConfigError("--erfnet / --bevnet need --perception learned")
+    if args.perception == "learned" and not (args.erfnet or args.bevnet):
+        raise ConfigError("--perception learned needs --erfnet and/or --bevnet")
+    with tempfile.TemporaryDirectory(prefix="drlth-eval-") as tmp:
+        if args.perception == "learned":
+            kwargs["perception"] = "learned"
+            kwargs["learned"] = {
+                name: onnx_file(path, Path(tmp) / f"{name}.onnx")
+                for name, path in (("erfnet", args.erfnet), ("bevnet", args.bevnet))
+                if path
+            }
+            check_networks(**kwargs["learned"])
+        return _run(args, pspec, kwargs)
+
+
+def check_networks(erfnet: str | None = None, bevnet: str | None = None) -> None:
+    """Open the networks once here, so that a wrong file fails before any worker starts."""
+    from drlth.envs.perception import BevnetMasks, ErfnetMasks
+    from drlth.errors import ConfigError
+
+    if erfnet is not None:
+        net = ErfnetMasks(erfnet)
+        if (net.height, net.width) != (84, 84):
+            raise ConfigError(f"--erfnet takes {net.height}x{net.width} images; the FPV is 84x84")
+    if bevnet is not None:
+        BevnetMasks(bevnet)
+
+
+def onnx_file(path: str, tmp: Path) -> str:
+    """``path`` itself when it is an ``.onnx`` file; a perception checkpoint or run exported
+    to ``tmp`` otherwise (absolute paths, so that the worker processes find them)."""
+    from drlth.errors import ConfigError
+
+    p = Path(path)
+    if p.is_file():
+        return str(p.resolve())
+    if not p.is_dir():
+        raise ConfigError(f"perception network not found: {path} (an .onnx file or a checkpoint)")
+    from drlth.perception.checkpoint import load_network
+    from drlth.perception.export import export_bevnet, export_erfnet
+
+    model = load_network(p)
+    name = type(model).__name__
+    export = {"ERFNet": export_erfnet, "BevNet": export_bevnet}.get(name)
+    if export is None:
+        raise ConfigError(f"{path} holds a {name}; --erfnet / --bevnet take ERFNet or BevNet")
+    export(model, tmp)
+    return str(tmp.resolve())
+
+
+def _run(args, pspec, kwargs) -> int:
+    from drlth.envs.registration import env_scenario
+    from drlth.errors import ConfigError
+    from drlth.eval.records import json_record
+    from drlth.eval.runner import EnvSpec, density_env_id, evaluate, task_env_id, write_outputs
+
     cells = []
     for d in args.density or []:
         if not 0.0 <= d <= 0.5 + 1e-9:

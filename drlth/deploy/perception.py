@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drlth.deploy.runtime import open_session
+from drlth.envs.perception import BevnetMasks, ErfnetMasks
 
 
 def resize_nearest(image: np.ndarray, height: int, width: int) -> np.ndarray:
@@ -34,17 +34,16 @@ def resize_nearest(image: np.ndarray, height: int, width: int) -> np.ndarray:
 
 
 class OnnxErfnet:
-    """ERFNet in ONNX Runtime: RGB image -> FPV mask (see the module docstring).
+    """ERFNet in ONNX Runtime: RGB image -> FPV mask (see the module docstring); the
+    environments' batched :class:`~drlth.envs.perception.ErfnetMasks` at batch 1.
 
     :param path: the ``.onnx`` file (or its bytes) of ``drlth perception export``.
     """
 
     def __init__(self, path, threads: int = 1, providers=("CPUExecutionProvider",)) -> None:
-        self.session = open_session(path, threads, list(providers), quiet=True)
-        inp = self.session.get_inputs()[0]
-        if inp.name != "image" or len(inp.shape) != 4 or inp.shape[1] != 3:
-            raise ValueError(f"not an exported ERFNet: input {inp.name!r} of shape {inp.shape}")
-        self.height, self.width = int(inp.shape[2]), int(inp.shape[3])
+        self.net = ErfnetMasks(path, threads, providers)
+        self.session = self.net.session
+        self.height, self.width = self.net.height, self.net.width
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         """:param image: [H, W, 3] uint8 RGB. :returns: [height, width] uint8 0/1."""
@@ -53,26 +52,20 @@ class OnnxErfnet:
             raise ValueError(f"camera image must be [H, W, 3], got shape {a.shape}")
         if a.dtype != np.uint8:
             raise ValueError(f"camera image must be uint8 RGB, got dtype {a.dtype}")
-        a = resize_nearest(a, self.height, self.width)
-        x = np.ascontiguousarray(a.transpose(2, 0, 1)[None], np.float32) / np.float32(255)
-        logits = self.session.run(None, {"image": x})[0][0]
-        if not np.isfinite(logits).all():
-            raise ValueError("ERFNet gave non-finite logits")
-        return (logits.argmax(axis=0) == 1).astype(np.uint8)
+        return self.net(resize_nearest(a, self.height, self.width)[None])[0]
 
 
 class OnnxBevnet:
-    """The BEV network in ONNX Runtime: points in the base frame -> BEV map.
+    """The BEV network in ONNX Runtime: points in the base frame -> BEV map; the
+    environments' batched :class:`~drlth.envs.perception.BevnetMasks` at batch 1.
 
     :param path: the ``.onnx`` file (or its bytes) of ``drlth perception export``.
     """
 
     def __init__(self, path, threads: int = 1, providers=("CPUExecutionProvider",)) -> None:
-        self.session = open_session(path, threads, list(providers), quiet=True)
-        names = [i.name for i in self.session.get_inputs()]
-        if names != ["points", "mask"]:
-            raise ValueError(f"not an exported BEV network: inputs {names}")
-        self.features = int(self.session.get_inputs()[0].shape[2])
+        self.net = BevnetMasks(path, threads, providers)
+        self.session = self.net.session
+        self.features = self.net.features
 
     def __call__(self, points: np.ndarray, intensity: np.ndarray | None = None) -> np.ndarray:
         """:param points: [N, 3] base frame [m]. :param intensity: [N] or None (zeros).
@@ -80,19 +73,9 @@ class OnnxBevnet:
         p = np.asarray(points, np.float32)
         if p.ndim != 2 or p.shape[1] != 3:
             raise ValueError(f"points must be [N, 3], got shape {p.shape}")
-        if not np.isfinite(p).all():
-            raise ValueError("points hold NaN or inf")
-        n = len(p)
-        feats = np.zeros((1, max(n, 1), self.features), np.float32)
-        feats[0, :n, :3] = p
-        if self.features > 3 and intensity is not None:
+        if intensity is not None:
             i = np.asarray(intensity, np.float32).reshape(-1)
-            if len(i) != n or not np.isfinite(i).all():
+            if len(i) != len(p) or not np.isfinite(i).all():
                 raise ValueError("intensity must be [N] finite values, one per point")
-            feats[0, :n, 3] = i
-        mask = np.zeros((1, max(n, 1)), bool)
-        mask[0, :n] = True
-        logits = self.session.run(None, {"points": feats, "mask": mask})[0][0, 0]
-        if not np.isfinite(logits).all():
-            raise ValueError("the BEV network gave non-finite logits")
-        return (logits > 0).astype(np.uint8)
+            p = np.concatenate([p, i[:, None]], axis=1)
+        return self.net([p])[0]

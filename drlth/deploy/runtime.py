@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drlth.errors import CheckpointError, SensorDataError
+from drlth.errors import SensorDataError
+from drlth.onnxrt import open_session  # noqa: F401  (re-exported here)
 
 INPUT_NAMES = ("fpv", "bev", "fr_cache", "fl_cache", "velocity", "goal", "reset")
 
@@ -55,32 +56,6 @@ def session_providers(
     if "CPUExecutionProvider" not in out:
         out.append("CPUExecutionProvider")
     return out
-
-
-def open_session(
-    model: str | Path | bytes, threads: int = 1, providers: list | None = None, quiet: bool = False
-):
-    """An ONNX Runtime session of ``model`` (a path or the bytes) with ``threads`` intra-op
-    threads; ``quiet`` silences the per-run warnings (the exporter's shape hints of dynamic
-    axes).
-
-    :raises CheckpointError: the file is missing or ONNX Runtime cannot load it.
-    """
-    import onnxruntime as ort
-
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = threads
-    opts.inter_op_num_threads = 1
-    if quiet:
-        opts.log_severity_level = 3
-    src = model if isinstance(model, bytes) else str(model)
-    if not isinstance(model, bytes) and not Path(model).is_file():
-        raise CheckpointError(f"ONNX model not found: {model}")
-    try:
-        return ort.InferenceSession(src, opts, providers=providers or ["CPUExecutionProvider"])
-    except Exception as exc:  # onnxruntime raises its own, unexported exception types
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise CheckpointError(f"ONNX Runtime cannot load the model: {first}") from None
 
 
 class OnnxActor:

@@ -15,6 +15,7 @@ import numpy as np
 from gymnasium import spaces
 
 from drlth.config import load_dataclass
+from drlth.envs.perception import PERCEPTION_MODES, LearnedPerception, LearnedPerceptionConfig
 from drlth.envs.reward import TERMS, RewardConfig, RewardTracker, closest_approach, total
 from drlth.envs.robot import action_limits
 from drlth.errors import ConfigError, SensorDataError
@@ -46,10 +47,22 @@ class EnvConfig:
     """Frames per observation stack T (1 for trainers that keep their own history)."""
     extra_obs: tuple[str, ...] = ()
     """Optional observation keys: ``ranges`` (LiDAR ranges), ``agents`` (states in range)."""
+    perception: str = "geometric"
+    """Where the masks come from: ``geometric`` (rendered from the map, with the weather's
+    noise models) or ``learned`` (the networks of ``learned`` on the raw sensors,
+    :mod:`drlth.envs.perception`)"""
+    learned: LearnedPerceptionConfig = field(default_factory=LearnedPerceptionConfig)
+    """The networks of ``perception: learned``."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.history, int) or self.history < 1:
             raise ConfigError(f"history must be a positive integer, got {self.history!r}")
+        if self.perception not in PERCEPTION_MODES:
+            raise ConfigError(
+                f"perception must be one of {', '.join(PERCEPTION_MODES)}, got {self.perception!r}"
+            )
+        if self.perception == "geometric" and (self.learned.erfnet or self.learned.bevnet):
+            raise ConfigError("learned.erfnet / learned.bevnet are set but perception is geometric")
         bad = [k for k in self.extra_obs if k not in EXTRA_OBS]
         if bad:
             raise ConfigError(
@@ -119,6 +132,10 @@ class EnvCore:
         self.episode_return = np.zeros(E, np.float64)
         self.sensors_on = True
         """Render the sensors (``drlth bench sim --no-sensors`` turns it off)."""
+        self.learned: LearnedPerception | None = None
+        """The networks of ``perception: learned`` (None: geometric masks)."""
+        if config.perception == "learned":
+            self.learned = LearnedPerception(self.world, config.learned, (84, 84), (64, 64))
         self.lidar_range = float(self.world.sensor_config.lidar_range)
         self.single_observation_space = self._observation_space()
         low, high = action_limits(wc)
@@ -173,6 +190,8 @@ class EnvCore:
         elif len(envs):
             # only the new episodes need a first frame: the others were sensed this step
             w.sense_subset(envs, self._fpv_now, self._bev_now, self._ranges)
+        if self.learned is not None and self.sensors_on:
+            self.learned.sense(w, envs, self._fpv_now, self._bev_now)
         # DESIGN.md: the history is padded by repeating the first frame
         self.fpv_history.restart_inplace(envs, self._fpv_now[envs])
         self.bev_history.restart_inplace(envs, self._bev_now[envs])
@@ -208,6 +227,8 @@ class EnvCore:
         w = self.world
         target = w.goal_world()  # [E, 2] the step's target (before a subgoal switch)
         out = w.step(a, sense_into=self._sense_buffers())
+        if self.learned is not None and self.sensors_on:
+            self.learned.sense(w, np.arange(self.num_envs), self._fpv_now, self._bev_now)
         self.fpv_history.push_inplace(self._fpv_now)
         self.bev_history.push_inplace(self._bev_now)
         collided = out.collision != NO_COLLISION
