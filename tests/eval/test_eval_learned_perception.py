@@ -39,7 +39,8 @@ def _eval(tmp_path, name, *extra):
 def test_eval_drives_on_the_learned_masks(nets, tmp_path, capsys):
     erf, bev = nets
     geo = _eval(tmp_path, "geo")
-    learned = _eval(tmp_path, "learned", "--perception", "learned", "--erfnet", erf, "--bevnet", bev)
+    flags = ["--perception", "learned", "--erfnet", erf, "--bevnet", bev]
+    learned = _eval(tmp_path, "learned", *flags)
     lines = [json.loads(x) for x in capsys.readouterr().out.splitlines() if x.startswith("{")]
     assert len(lines) == 2 and all(r["episodes"] == 1 for r in lines)
     # the same seed and scene, other masks: untrained networks send the policy elsewhere

@@ -1,10 +1,10 @@
 """The shipped perception networks (``checkpoints/perception/``) do their job on frames the
 simulator renders now, in a town they were not trained on (Town01, where both meet issue
 15's 0.90; on Town03 and Town07 the BEV network does not, docs/PERCEPTION.md): ERFNet's FPV
-mask and the BEV network's map against the geometric ones of the same state. A broken preprocessing (channel
-order, scale, point frame), a wrong checkpoint or an untrained network fails the bars; the
-states are turned on the spot as the training data were, so that a fixed mask does not pass
-(docs/PERCEPTION.md)."""
+mask and the BEV network's map against the geometric ones of the same state. A broken
+preprocessing (channel order, scale, point frame), a wrong checkpoint or an untrained network
+fails the bars; the states are turned on the spot as the training data were, so that a fixed
+mask does not pass (docs/PERCEPTION.md)."""
 
 import numpy as np
 import pytest
