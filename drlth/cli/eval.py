@@ -110,15 +110,9 @@ def run(args) -> int:
 
 def check_networks(erfnet: str | None = None, bevnet: str | None = None) -> None:
     """Open the networks once here, so that a wrong file fails before any worker starts."""
-    from drlth.envs.perception import BevnetMasks, ErfnetMasks
-    from drlth.errors import ConfigError
+    from drlth.envs.perception import LearnedPerceptionConfig, open_networks
 
-    if erfnet is not None:
-        net = ErfnetMasks(erfnet)
-        if (net.height, net.width) != (84, 84):
-            raise ConfigError(f"--erfnet takes {net.height}x{net.width} images; the FPV is 84x84")
-    if bevnet is not None:
-        BevnetMasks(bevnet)
+    open_networks(LearnedPerceptionConfig(erfnet=erfnet, bevnet=bevnet), (84, 84))
 
 
 def onnx_file(path: str, tmp: Path) -> str:
@@ -131,12 +125,12 @@ def onnx_file(path: str, tmp: Path) -> str:
         return str(p.resolve())
     if not p.is_dir():
         raise ConfigError(f"perception network not found: {path} (an .onnx file or a checkpoint)")
-    from drlth.perception.checkpoint import load_network
+    from drlth.perception.checkpoint import load_network, network_name
     from drlth.perception.export import export_bevnet, export_erfnet
 
     model = load_network(p)
-    name = type(model).__name__
-    export = {"ERFNet": export_erfnet, "BevNet": export_bevnet}.get(name)
+    name = network_name(model)
+    export = {"erfnet": export_erfnet, "bevnet": export_bevnet}.get(name)
     if export is None:
         raise ConfigError(f"{path} holds a {name}; --erfnet / --bevnet take ERFNet or BevNet")
     export(model, tmp)

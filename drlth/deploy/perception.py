@@ -42,7 +42,6 @@ class OnnxErfnet:
 
     def __init__(self, path, threads: int = 1, providers=("CPUExecutionProvider",)) -> None:
         self.net = ErfnetMasks(path, threads, providers)
-        self.session = self.net.session
         self.height, self.width = self.net.height, self.net.width
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
@@ -64,7 +63,6 @@ class OnnxBevnet:
 
     def __init__(self, path, threads: int = 1, providers=("CPUExecutionProvider",)) -> None:
         self.net = BevnetMasks(path, threads, providers)
-        self.session = self.net.session
         self.features = self.net.features
 
     def __call__(self, points: np.ndarray, intensity: np.ndarray | None = None) -> np.ndarray:

@@ -228,7 +228,7 @@ class EnvCore:
         target = w.goal_world()  # [E, 2] the step's target (before a subgoal switch)
         out = w.step(a, sense_into=self._sense_buffers())
         if self.learned is not None and self.sensors_on:
-            self.learned.sense(w, np.arange(self.num_envs), self._fpv_now, self._bev_now)
+            self.learned.sense(w, None, self._fpv_now, self._bev_now)
         self.fpv_history.push_inplace(self._fpv_now)
         self.bev_history.push_inplace(self._bev_now)
         collided = out.collision != NO_COLLISION

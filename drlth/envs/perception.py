@@ -131,6 +131,35 @@ class BevnetMasks:
         return (self.logits(clouds) > 0).astype(np.uint8)
 
 
+def open_networks(
+    config: LearnedPerceptionConfig, fpv_shape
+) -> tuple[ErfnetMasks | None, BevnetMasks | None]:
+    """The networks of ``config``, ERFNet checked against the FPV mask's shape (the BEV
+    network's output size is dynamic in its graph: :meth:`LearnedPerception.sense` checks it).
+
+    :raises ConfigError: no network, a missing file, a file of the wrong kind, or an ERFNet
+        whose input is not ``fpv_shape``. :raises CheckpointError: a file ONNX Runtime cannot
+        load.
+    """
+    if config.erfnet is None and config.bevnet is None:
+        raise ConfigError(
+            "perception: learned needs learned.erfnet and/or learned.bevnet (ONNX files of "
+            "drlth perception export)"
+        )
+    for name in ("erfnet", "bevnet"):
+        p = getattr(config, name)
+        if p is not None and not Path(p).is_file():
+            raise ConfigError(f"learned.{name}: ONNX file not found: {p}")
+    erfnet = None if config.erfnet is None else ErfnetMasks(config.erfnet, config.threads)
+    bevnet = None if config.bevnet is None else BevnetMasks(config.bevnet, config.threads)
+    if erfnet is not None and (erfnet.height, erfnet.width) != tuple(fpv_shape):
+        raise ConfigError(
+            f"learned.erfnet takes {erfnet.height}x{erfnet.width} images; the FPV mask is "
+            f"{fpv_shape[0]}x{fpv_shape[1]}"
+        )
+    return erfnet, bevnet
+
+
 class LearnedPerception:
     """The raw sensors and the networks of ``perception: learned`` for one
     :class:`~drlth.envs.core.EnvCore` (module docstring).
@@ -143,46 +172,37 @@ class LearnedPerception:
     def __init__(self, world, config: LearnedPerceptionConfig, fpv_shape, bev_shape) -> None:
         from drlth.sim.sensors.raw import RawCameraConfig, RawSensorConfig, RawSensorRig
 
-        if config.erfnet is None and config.bevnet is None:
-            raise ConfigError(
-                "perception: learned needs learned.erfnet and/or learned.bevnet (ONNX files of "
-                "drlth perception export)"
-            )
-        for name in ("erfnet", "bevnet"):
-            p = getattr(config, name)
-            if p is not None and not Path(p).is_file():
-                raise ConfigError(f"learned.{name}: ONNX file not found: {p}")
-        self.erfnet = None if config.erfnet is None else ErfnetMasks(config.erfnet, config.threads)
-        self.bevnet = None if config.bevnet is None else BevnetMasks(config.bevnet, config.threads)
-        if self.erfnet is not None and (self.erfnet.height, self.erfnet.width) != tuple(fpv_shape):
-            raise ConfigError(
-                f"learned.erfnet takes {self.erfnet.height}x{self.erfnet.width} images; the FPV "
-                f"mask is {fpv_shape[0]}x{fpv_shape[1]}"
-            )
+        self.erfnet, self.bevnet = open_networks(config, fpv_shape)
         cam = RawCameraConfig(width=int(fpv_shape[1]), height=int(fpv_shape[0]))
         self.rig = RawSensorRig.from_world(world, RawSensorConfig(camera=cam))
         self.mount = np.float32(self.rig.config.lidar.mount_height)
         s = float(world.sensor_config.bev_size) * float(world.sensor_config.bev_cell) / 2.0
         self.half_extent = np.float32(s)  # [m] the BEV grid's half side: points beyond it drop
+        self.frames = self.rig.allocate(world.num_envs)  # the whole batch's buffers, reused
         self.bev_shape = tuple(bev_shape)
 
-    def sense(self, world, envs: np.ndarray, fpv: np.ndarray, bev: np.ndarray) -> None:
-        """Render the raw sensors of ``envs`` and write the networks' masks into ``fpv[envs]``
-        and ``bev[envs]`` (the other modality's rows are left as they are)."""
-        envs = np.asarray(envs, np.int64)
-        if not len(envs):
-            return
-        f = self.rig.render(
-            world.robot_pose[envs], world.discs[envs], world.boxes[envs], world.weather[envs],
-            world.seed[envs], world.steps[envs],
-            camera=self.erfnet is not None, lidar=self.bevnet is not None,
-        )  # fmt: skip
+    def sense(self, world, envs: np.ndarray | None, fpv: np.ndarray, bev: np.ndarray) -> None:
+        """Render the raw sensors of ``envs`` (None: every env, into reused buffers) and write
+        the networks' masks into ``fpv[envs]`` and ``bev[envs]`` (the other modality's rows
+        are left as they are)."""
+        which = dict(camera=self.erfnet is not None, lidar=self.bevnet is not None)
+        if envs is None:
+            envs = slice(None)
+            f = self.rig.render_world(world, self.frames, **which)
+        else:
+            envs = np.asarray(envs, np.int64)
+            if not len(envs):
+                return
+            f = self.rig.render(
+                world.robot_pose[envs], world.discs[envs], world.boxes[envs],
+                world.weather[envs], world.seed[envs], world.steps[envs], **which,
+            )  # fmt: skip
         if self.erfnet is not None:
             fpv[envs] = self.erfnet(f.rgb)
         if self.bevnet is not None:
             clouds = []
             h = self.half_extent
-            for j in range(len(envs)):
+            for j in range(len(f.points)):
                 keep = f.point_labels[j].reshape(-1) != 0
                 p = f.points[j].reshape(-1, 4)[keep]
                 # only the grid's points: the network ignores the others anyway
