@@ -25,6 +25,14 @@ def add_arguments(parser) -> None:
     parser.add_argument("--updates", type=int, default=2, help="timed updates")
     parser.add_argument("--epochs", type=int, default=4)
     parser.add_argument("--model", default="drlth", help="model registry name")
+    parser.add_argument(
+        "--encoder-channels",
+        type=int,
+        nargs=3,
+        metavar="C",
+        help="output channels of the frame encoders' three convolutions "
+        "(model.encoder_channels; default: the model's)",
+    )
     parser.add_argument("--vs-sb3", action="store_true", help="also time SB3's PPO")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
@@ -45,6 +53,13 @@ def add_arguments(parser) -> None:
     )
 
 
+def _model_cfg(args) -> dict[str, Any]:
+    model: dict[str, Any] = {"name": args.model}
+    if args.encoder_channels is not None:
+        model["encoder_channels"] = list(args.encoder_channels)
+    return model
+
+
 def _train_cfg(args):
     from drlth.config import load_dataclass
     from drlth.rl.config import TrainConfig
@@ -55,7 +70,7 @@ def _train_cfg(args):
             "seed": args.seed,
             "num_envs": args.num_envs,
             "total_timesteps": 10**9,
-            "model": {"name": args.model},
+            "model": _model_cfg(args),
             "ppo": {
                 "n_steps": args.n_steps,
                 "n_epochs": args.epochs,
@@ -130,6 +145,7 @@ def run(args) -> dict[str, Any]:
     result: dict[str, Any] = {
         "env_id": args.env,
         "model": args.model,
+        "encoder_channels": list(cfg.model.get("encoder_channels", ())) or None,
         "num_envs": args.num_envs,
         "n_steps": args.n_steps,
         "n_epochs": args.epochs,

@@ -61,3 +61,24 @@ def test_real_drlth_network_gradients_equal_stacked(monkeypatch):
     for n, p in net.named_parameters():
         if n in g1:
             torch.testing.assert_close(g1[n], p.grad, rtol=1e-4, atol=1e-6)
+
+
+def test_bench_encoder_channels_reach_the_model_config(monkeypatch):
+    from drlth.errors import ConfigError
+
+    p = argparse.ArgumentParser()
+    bench.add_arguments(p)
+    seen = []
+
+    def fake_measure(cfg, updates, env_factory=None, model_factory=None):
+        seen.append(dict(cfg.model))
+        return 1.0
+
+    monkeypatch.setattr(bench, "measure_ours", fake_measure)
+    out = bench.run(p.parse_args(["--encoder-channels", "8", "16", "16"]))
+    assert seen[-1]["encoder_channels"] == [8, 16, 16]
+    assert out["encoder_channels"] == [8, 16, 16]
+    out = bench.run(p.parse_args([]))
+    assert "encoder_channels" not in seen[-1] and out["encoder_channels"] is None
+    with pytest.raises(ConfigError, match="encoder_channels"):
+        bench.run(p.parse_args(["--encoder-channels", "8", "0", "16"]))
