@@ -14,7 +14,12 @@ import numpy as np
 import torch
 
 from drlth.perception.bevnet import pad_point_clouds
-from drlth.perception.data.bevtarget import crop_to_grid, mirror_points, rasterise_points
+from drlth.perception.data.bevtarget import (
+    crop_to_grid,
+    mirror_points,
+    raise_other_ground,
+    rasterise_points,
+)
 from drlth.perception.data.cityscapes import ImageSample, LabelSpace, load_pair
 from drlth.perception.data.classes import IGNORE
 from drlth.perception.data.semantickitti import (
@@ -78,7 +83,10 @@ class ImageSet:
 class PointSet:
     """Scans of ``samples`` cropped to the BEV grid, with their targets.
 
-    :param seed: seed of the per-scan draw of ``data.max_points`` points.
+    :param seed: seed of the per-scan draw of ``data.max_points`` points and of the heights
+        drawn by the ``walls`` augmentation.
+    :param classes: keep each point's :class:`~.data.classes.PointClass` (the samples must
+        carry labels), which :meth:`batch`'s ``walls`` needs.
     """
 
     def __init__(
@@ -88,12 +96,18 @@ class PointSet:
         grid_size: int,
         cell: float,
         seed: int = 0,
+        classes: bool = False,
     ) -> None:
         self.samples = list(samples)
         self.data = data
         self.size, self.cell = grid_size, cell
         self.seed = seed
-        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] | None = {} if data.cache else None
+        self.classes = classes
+        if classes and any(s.labels is None for s in self.samples):
+            raise ValueError("PointSet(classes=True) needs samples with labels")
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray | None]] | None = (
+            {} if data.cache else None
+        )
 
     def __len__(self) -> int:
         return len(self.samples)
@@ -105,36 +119,58 @@ class PointSet:
 
     def get(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """``(points float32 [P, 4], target uint8 [S, S])`` of scan ``i``."""
+        pts, target, _ = self._item(i)
+        return pts, target
+
+    def classes_of(self, i: int) -> np.ndarray:
+        """uint8 ``[P]`` classes of :meth:`get`'s points (with ``classes=True`` only)."""
+        cls = self._item(i)[2]
+        if cls is None:
+            raise ValueError("this PointSet keeps no point classes (classes=False)")
+        return cls
+
+    def _item(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         if self._cache is not None and i in self._cache:
             return self._cache[i]
         s = self.samples[i]
         pts, lab = load_scan(s)
         pts = pts.copy()
         pts[:, :3] += np.asarray(self.data.offset, np.float32)
+        cls = point_classes(lab, str(s.labels)) if lab is not None else None
         if self.data.target == "maps":
             target = read_bev(s.bev, self.size)
         else:
             empty = IGNORE if self.data.empty_cells == "ignore" else 0
-            target = rasterise_points(
-                pts, point_classes(lab, str(s.labels)), self.size, self.cell, empty
-            )
-        pts = pts[crop_to_grid(pts, self.size, self.cell)]
+            target = rasterise_points(pts, cls, self.size, self.cell, empty)
+        keep = crop_to_grid(pts, self.size, self.cell)
+        pts = pts[keep]
+        cls = cls[keep] if cls is not None else None
         if 0 < self.data.max_points < len(pts):
             rng = np.random.default_rng([self.seed, i])
-            pts = pts[np.sort(rng.choice(len(pts), self.data.max_points, replace=False))]
-        item = (np.ascontiguousarray(pts), target)
+            pick = np.sort(rng.choice(len(pts), self.data.max_points, replace=False))
+            pts = pts[pick]
+            cls = cls[pick] if cls is not None else None
+        item = (np.ascontiguousarray(pts), target, cls if self.classes else None)
         if self._cache is not None:
             self._cache[i] = item
         return item
 
     def batch(
-        self, idx: Sequence[int], flip: np.ndarray | None = None
+        self,
+        idx: Sequence[int],
+        flip: np.ndarray | None = None,
+        walls: np.ndarray | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """``points [B, P, 4]``, ``mask [B, P]`` and ``target uint8 [B, S, S]`` of scans
-        ``idx``, each mirrored left-right where ``flip`` is True."""
+        ``idx``, each with its other-ground returns raised into walls where ``walls`` is True
+        (:func:`~.data.bevtarget.raise_other_ground`; the same heights for a scan every
+        time), then mirrored left-right where ``flip`` is True."""
         clouds, targets = [], []
         for k, i in enumerate(idx):
             pts, tgt = self.get(int(i))
+            if walls is not None and walls[k]:
+                rng = np.random.default_rng([self.seed, 1, int(i)])
+                pts = raise_other_ground(pts, self.classes_of(int(i)), rng)
             if flip is not None and flip[k]:
                 pts, tgt = mirror_points(pts), tgt[:, ::-1]
             clouds.append(torch.from_numpy(np.ascontiguousarray(pts)))
@@ -143,9 +179,13 @@ class PointSet:
         return points, mask, torch.from_numpy(np.stack(targets))
 
 
-def point_set(data: PointData, net_cfg, seed: int) -> PointSet:
-    """The scans of ``data`` for a BEV network of ``net_cfg``'s grid."""
+def point_set(data: PointData, net_cfg, seed: int, classes: bool = False) -> PointSet:
+    """The scans of ``data`` for a BEV network of ``net_cfg``'s grid (with their points'
+    classes when ``classes``: the ``walls`` augmentation needs them)."""
     samples = scan_semantic_kitti(
-        data.root, data.sequences, labels=data.target == "points", bev=data.target == "maps"
+        data.root,
+        data.sequences,
+        labels=data.target == "points" or classes,
+        bev=data.target == "maps",
     )
-    return PointSet(samples, data, net_cfg.grid_size, net_cfg.cell, seed)
+    return PointSet(samples, data, net_cfg.grid_size, net_cfg.cell, seed, classes)

@@ -64,8 +64,11 @@ POLY_POWER = 0.9
 class Task:
     """What :func:`fit` trains: a model, its frames and its loss.
 
-    :attr step: ``(frame indices, mirror flags) -> {"loss": tensor with grad, ...}``; the
-        other entries (``ce``, ``kd``) are logged as epoch means.
+    :attr step: ``(frame indices, mirror flags, augmentation flags) -> {"loss": tensor with
+        grad, ...}``; the other entries (``ce``, ``kd``) are logged as epoch means. The flags
+        are None when the task has no such augmentation.
+    :attr augment: probability of a frame's augmentation flag (per frame and epoch, drawn
+        like the mirror flags); 0: no flags.
     :attr validate: ``() -> metrics dict`` (:mod:`.metrics`' result) or None.
     :attr state: JSON-able facts written into every checkpoint (image size, label space).
     """
@@ -73,10 +76,11 @@ class Task:
     kind: str
     model: nn.Module
     frames: int
-    step: Callable[[np.ndarray, np.ndarray | None], dict[str, torch.Tensor]]
+    step: Callable[[np.ndarray, np.ndarray | None, np.ndarray | None], dict[str, torch.Tensor]]
     mirror: bool
     validate: Callable[[], dict] | None = None
     state: dict[str, Any] | None = None
+    augment: float = 0.0
 
 
 def learning_rate(optim: OptimConfig, step: int, total: int) -> float:
@@ -109,6 +113,7 @@ def fit(task: Task, cfg: Any, run_dir: Path, ckpt=None) -> Path:
             rng = np.random.default_rng([cfg.seed, epoch])
             order = rng.permutation(task.frames)
             flips = rng.random(task.frames) < 0.5 if task.mirror else None
+            augs = rng.random(task.frames) < task.augment if task.augment > 0 else None
             model.train()
             sums: dict[str, float] = {}
             t0 = time.perf_counter()
@@ -124,7 +129,11 @@ def fit(task: Task, cfg: Any, run_dir: Path, ckpt=None) -> Path:
                 for g in opt.param_groups:
                     g["lr"] = lr
                 idx = order[b * optim.batch_size : (b + 1) * optim.batch_size]
-                losses = task.step(idx, None if flips is None else flips[idx])
+                losses = task.step(
+                    idx,
+                    None if flips is None else flips[idx],
+                    None if augs is None else augs[idx],
+                )
                 opt.zero_grad(set_to_none=True)
                 losses["loss"].backward()
                 if optim.grad_clip > 0:
@@ -199,7 +208,7 @@ def build_teacher_task(cfg: TeacherTrainConfig) -> Task:
         raise ConfigError(f"init {cfg.init}: {model.cfg.num_labels} classes, labels needs {want}")
     groups = teacher_groups(model.cfg.num_labels)
 
-    def step(idx, flip):
+    def step(idx, flip, _aug=None):
         image, labels = train.batch(idx, flip)
         ce = cross_entropy_labelled(model(image), labels)
         return {"loss": ce, "ce": ce.detach()}
@@ -283,7 +292,7 @@ def build_student_task(cfg: StudentTrainConfig, run_dir: Path | None = None) -> 
     model = ERFNet(cfg.network)
     labelled_t = torch.from_numpy(labelled)
 
-    def step(idx, flip):
+    def step(idx, flip, _aug=None):
         image, labels = train.batch(idx, flip)
         t_logits = None
         if teacher is not None:
@@ -311,14 +320,14 @@ def build_bev_task(cfg: BevTrainConfig) -> Task:
     """The BEV network's task: masked binary cross-entropy against the 64x64 targets."""
     from drlth.perception.bevnet import BevNet
 
-    train = point_set(cfg.data, cfg.network, cfg.seed)
+    train = point_set(cfg.data, cfg.network, cfg.seed, classes=cfg.walls > 0)
     val = point_set(cfg.val, cfg.network, cfg.seed) if cfg.val else None
     torch.manual_seed(cfg.seed)
     model = BevNet(cfg.network)
     pos_weight = torch.tensor(cfg.pos_weight)
 
-    def step(idx, flip):
-        points, mask, target = train.batch(idx, flip)
+    def step(idx, flip, walls=None):
+        points, mask, target = train.batch(idx, flip, walls)
         logits = model(points, mask)[:, 0]  # [B, S, S]
         keep = target != IGNORE
         if not bool(keep.any()):
@@ -333,7 +342,7 @@ def build_bev_task(cfg: BevTrainConfig) -> Task:
         return evaluate_points(model, val, cfg.optim.batch_size)
 
     state = {"target": cfg.data.target, "empty_cells": cfg.data.empty_cells}
-    return Task("bev", model, len(train), step, cfg.mirror, val and validate, state)
+    return Task("bev", model, len(train), step, cfg.mirror, val and validate, state, cfg.walls)
 
 
 # ------------------------------------------------------------------ entry points

@@ -186,6 +186,11 @@ class BevTrainConfig:
     """the BEV network (its grid is the simulator's 64x64 map)"""
     mirror: bool = True
     """mirror a scan left-right (y -> -y, target columns reversed) with probability 1/2"""
+    walls: float = 0.0
+    """probability, per scan and epoch, of raising the scan's other-ground returns
+    (sidewalk, kerb, terrain) into wall returns, so that walls stand flush with the road
+    (*decision*: 0, off; docs/PERCEPTION.md, "Why the BEV network fails off Town02"). The
+    scans must carry point labels."""
     pos_weight: float = 1.0
     """weight of the traversable cells in the binary cross-entropy"""
     optim: OptimConfig = field(default_factory=lambda: OptimConfig(lr=1e-3))
@@ -201,6 +206,8 @@ class BevTrainConfig:
             )
         if not self.pos_weight > 0:
             raise ConfigError(f"pos_weight must be > 0, got {self.pos_weight}")
+        if not 0.0 <= self.walls <= 1.0:
+            raise ConfigError(f"walls is a probability in [0, 1], got {self.walls}")
 
 
 #: command kind -> its config class.

@@ -10,7 +10,7 @@ import torch
 
 from drlth.perception.bevnet import point_cells
 from drlth.perception.data import PointClass, rasterise_points
-from drlth.perception.data.bevtarget import mirror_points, point_cells_np
+from drlth.perception.data.bevtarget import mirror_points, point_cells_np, raise_other_ground
 from drlth.sim.sensors.bev import bev_tables
 from drlth.sim.sensors.config import SensorConfig
 
@@ -91,3 +91,33 @@ def test_mirror_reverses_the_columns():
     cls = rng.choice(np.array([D, G, O], np.uint8), 2000)
     t = rasterise_points(pts, cls, S, C)
     np.testing.assert_array_equal(rasterise_points(mirror_points(pts), cls, S, C), t[:, ::-1])
+
+
+def test_raise_other_ground_turns_sidewalk_into_walls_and_keeps_the_target():
+    rng = np.random.default_rng(0)
+    n = 300
+    pts = np.zeros((n, 4), np.float32)
+    pts[:, :2] = rng.uniform(-14, 14, (n, 2))
+    cls = rng.choice(np.array([D, G, O, I], np.uint8), n)
+    pts[:, 2] = np.where(cls == O, rng.uniform(0.2, 2.5, n), -1.1)
+    pts[:, 3] = np.where(cls == O, rng.uniform(0.3, 0.5, n), 0.1)
+    out = raise_other_ground(pts, cls, np.random.default_rng(1))
+    g, o = cls == G, cls == O
+    np.testing.assert_array_equal(out[:, :2], pts[:, :2])  # no point moves in the plane
+    np.testing.assert_array_equal(out[~g], pts[~g])  # only other ground changes
+    # each raised point carries the height and remission of one of the scan's obstacle points
+    wall_feats = {tuple(r) for r in pts[o, 2:4].tolist()}
+    assert all(tuple(r) in wall_feats for r in out[g, 2:4].tolist())
+    assert (out[g, 2] > 0).all() and len(np.unique(out[g, 2])) > 1
+    # a cell of sidewalk returns alone is not traversable before and after (a wall)
+    raised = np.where(g, np.uint8(O), cls)
+    flat = point_cells_np(pts, S, C)
+    only_g = [f for f in np.unique(flat[g]) if f >= 0 and (cls[flat == f] == G).all()]
+    assert only_g
+    for t in (rasterise_points(pts, cls, S, C), rasterise_points(out, raised, S, C)):
+        assert (t.ravel()[only_g] == 0).all()
+    # the draw is the generator's: same seed, same heights
+    np.testing.assert_array_equal(out, raise_other_ground(pts, cls, np.random.default_rng(1)))
+    # nothing to raise, or nothing to copy from: unchanged
+    no_walls = np.where(o, np.uint8(D), cls)
+    np.testing.assert_array_equal(raise_other_ground(pts, no_walls, np.random.default_rng(1)), pts)

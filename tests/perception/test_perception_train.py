@@ -180,6 +180,44 @@ def test_bev_training_and_eval(data, tmp_path, target):
     assert (r["pixels"] < 4 * 64 * 64) == (target == "points")
 
 
+def test_bev_walls_augmentation(data, tmp_path):
+    from drlth.perception.data import PointClass
+    from drlth.perception.datasets import point_set
+
+    def cfg(walls, epochs=2):
+        return load_dataclass(
+            BevTrainConfig,
+            {
+                "data": {"root": str(data / "kitti"), "target": "maps"},
+                "network": {"mlp_widths": [8, 16], "unet_widths": [8, 16]},
+                "optim": {"epochs": epochs, "batch_size": 2, "lr": 1e-2},
+                "walls": walls,
+                "log": QUIET,
+            },
+        )
+
+    c = cfg(1.0)
+    scans = point_set(c.data, c.network, c.seed, classes=True)
+    flags = np.array([True, False])
+    p_aug, _, t_aug = scans.batch([0, 1], walls=flags)
+    p_off, _, t_off = scans.batch([0, 1])
+    torch.testing.assert_close(t_aug, t_off)  # the targets do not change
+    torch.testing.assert_close(p_aug[1], p_off[1])  # an unflagged scan is untouched
+    g = torch.from_numpy(scans.classes_of(0) == PointClass.OTHER_GROUND)
+    n = len(g)  # scan 0's points, before the batch's padding
+    assert bool(g.any()) and bool((p_aug[0, :n][g, 2] > p_off[0, :n][g, 2]).all())  # raised
+    torch.testing.assert_close(p_aug[0, :n][~g], p_off[0, :n][~g])
+    # training: deterministic with the augmentation, and different from training without it
+    r1, r2, r0 = tmp_path / "a", tmp_path / "b", tmp_path / "off"
+    train("bev", c, r1)
+    train("bev", c, r2)
+    train("bev", cfg(0.0), r0)
+    loss = [[row["loss"] for row in _rows(r)] for r in (r1, r2, r0)]
+    assert loss[0] == loss[1] and loss[0] != loss[2]
+    with pytest.raises(ConfigError, match="walls"):
+        cfg(1.5)
+
+
 def test_student_eval_matches_a_by_hand_count(data, tmp_path):
     cfg = _student(data, optim={"epochs": 1, "batch_size": 4})
     ck = train("student", cfg, tmp_path / "s")

@@ -68,3 +68,28 @@ def mirror_points(points: np.ndarray) -> np.ndarray:
     out = points.copy()
     out[:, 1] = -out[:, 1]
     return out
+
+
+def raise_other_ground(
+    points: np.ndarray, classes: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """The scan with its other-ground returns (sidewalk, kerb, terrain) turned into wall
+    returns: the BEV training's ``walls`` augmentation (docs/PERCEPTION.md, "Why the BEV
+    network fails off Town02").
+
+    Each other-ground point keeps its x and y and takes the height and remission of an
+    obstacle point of the same scan drawn from ``rng``, so that walls stand where the
+    sidewalk was, flush with the road, as they do along Town07's roads. The scan's BEV target
+    is kept as it is: a cell of sidewalk returns is not traversable, sidewalk or wall. A scan
+    without other-ground or without obstacle points comes back unchanged (as a copy).
+
+    :param points: float32 ``[N, >= 4]`` x, y, z, remission, ...
+    :param classes: uint8 ``[N]`` :class:`~.classes.PointClass`.
+    """
+    out = np.array(points, copy=True)
+    ground = np.flatnonzero(classes == PointClass.OTHER_GROUND)
+    walls = np.flatnonzero(classes == PointClass.OBSTACLE)
+    if len(ground) and len(walls):
+        src = walls[rng.integers(0, len(walls), len(ground))]
+        out[ground, 2:4] = points[src, 2:4]
+    return out
