@@ -29,26 +29,14 @@ from drlth.sim.traffic.kernels import traffic_env, traffic_scratch
 
 
 @njit(cache=True)
-def _orca_env(e, pos, vel, radius, active, c):
-    (pref, max_speed, ext_pos, ext_vel, ext_radius, ext_active, ignore,
-     o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
-     nd, mn, th, tho, dt, out, lines, nbi, nbd, onb, onb_d, stack) = c  # fmt: skip
-    # every agent sees its neighbours' old velocities: into out, then copied
-    orca_env(
-        e, pos, vel, pref, radius, max_speed, active,
-        ext_pos, ext_vel, ext_radius, ext_active, ignore,
-        o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
-        nd, mn, th, tho, dt, out, lines[e], nbi[e], nbd[e], onb[e], onb_d[e], stack[e],
-    )  # fmt: skip
-    for i in range(pos.shape[1]):
+def _orca_env(e, c):
+    # c: an OrcaStep; every agent sees its neighbours' old velocities: into out, then copied
+    orca_env(e, c)
+    vel = c.vel
+    out = c.out
+    for i in range(vel.shape[1]):
         vel[e, i, 0] = out[e, i, 0]
         vel[e, i, 1] = out[e, i, 1]
-
-
-@njit(cache=True)
-def _sense_env(e, pose, discs, boxes, s):
-    # s: the rest of observe_env's arguments, in its order (see physics_step's ``sensor``)
-    observe_env(e, pose, discs, boxes, *s)
 
 
 @njit(cache=True, parallel=True)
@@ -68,13 +56,11 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
         after every sub-step and at the end, the traffic's scratch boxes, and the step's
         first collision class and smallest pedestrian distance, in/out.
     :param crowd: ``None`` (the pedestrians' velocities are already set), or first set
-        them with ORCA, as :func:`~drlth.sim.crowd.orca.orca_velocities` would: (pref,
-        max_speed, ext_pos, ext_vel, ext_radius, ext_active, ignore_robot, the eleven
-        obstacle arrays, neighbor_dist, max_neighbors, time_horizon, time_horizon_obst,
-        dt, out scratch [E, Mp, 2], ``orca_scratch(E, ...)``...).
+        them with ORCA, as :func:`~drlth.sim.crowd.orca.orca_velocities` would: an
+        :class:`~drlth.sim.crowd.orca.OrcaStep` over ``peds``' arrays.
     :param sensor: ``None``, or render every env's sensors at the end of the step, as
-        :func:`~drlth.sim.sensors.rig.observe_batch` would: (weather, seed, step,
-        ``SensorRig.kernel_tables(E)``..., fpv, bev, ranges).
+        :func:`~drlth.sim.sensors.rig.observe_batch` would: a
+        :class:`~drlth.sim.sensors.rig.SensorArgs` (``SensorRig.kernel_args``).
     :param n_threads: Numba threads of the caller (``numba.get_num_threads()``): the envs
         are split into that many chunks of consecutive envs, one per thread.
     """
@@ -105,7 +91,7 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
         hi = (c + 1) * n_env // n_chunks
         for e in range(lo, hi):
             if crowd is not None:
-                _orca_env(e, ped_pos, ped_vel, ped_radius, ped_active, crowd)
+                _orca_env(e, crowd)
             for i in range(mp):
                 blocked[e, i] = False
             for _ in range(n_sub):
@@ -153,4 +139,4 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
             )  # fmt: skip
         if sensor is not None:
             for e in range(lo, hi):
-                _sense_env(e, pose, discs, boxes, sensor)
+                observe_env(e, pose, discs, boxes, sensor)

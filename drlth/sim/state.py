@@ -4,7 +4,11 @@ Each group is a :class:`typing.NamedTuple`: Numba takes heterogeneous named tupl
 nopython mode, with ``cache=True`` and inside ``prange`` (a ``jitclass`` could not be
 cached), and a kernel reads a field by name (``peds.pos``) or unpacks the group in its
 order. A new array is one field here and one line where the group is built, instead
-of an edit at every definition and call of the kernels that pass it on.
+of an edit at every definition and call of the kernels that pass it on. The crowd's and
+the sensors' groups stand beside their kernels (:class:`~drlth.sim.crowd.orca.OrcaStep`,
+:class:`~drlth.sim.sensors.rig.SensorArgs`). A group that enters a ``prange`` loop has
+one level of fields: Numba's parallel loop rebuilds a named tuple from its fields, and
+fails on a named tuple of named tuples.
 
 The fields keep the types the loose arguments had (Python floats are float64, ints
 int64), so the kernels compile to the same code and compute the same bits.

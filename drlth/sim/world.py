@@ -30,7 +30,7 @@ from drlth.maps import load_town
 from drlth.maps.town import Surface
 from drlth.sim import kernel_cache
 from drlth.sim.crowd import build_obstacles, get_crowd_model
-from drlth.sim.crowd.orca import orca_scratch, orca_velocities
+from drlth.sim.crowd.orca import OrcaStep, orca_velocities
 from drlth.sim.geometry import COLLISION_CLASSES
 from drlth.sim.kernels import (
     disc_free,
@@ -466,10 +466,11 @@ class World:
                 self.ped_level, self.walk_mode, self.scenario.cross_factor, self.ped_radius,
             )  # fmt: skip
 
-    def _crowd(self) -> tuple | None:
+    def _crowd(self) -> OrcaStep | None:
         """This step's crowd velocities: set here by the crowd model (returns ``None``) or,
-        for ORCA, the arguments with which :func:`~drlth.sim.physics.physics_step` computes
-        them in its parallel region (the same velocities as ``orca_velocities``)."""
+        for ORCA, the arguments (an :class:`~drlth.sim.crowd.orca.OrcaStep`) with which
+        :func:`~drlth.sim.physics.physics_step` computes them in its parallel region (the
+        same velocities as ``orca_velocities``)."""
         tr = self.traffic
         Mv = tr.veh_pos.shape[1]
         preferred_velocities(
@@ -498,15 +499,11 @@ class World:
         ea[:, 1 + Mv :] = tr.cyc_active
         max_speed = np.maximum(self.ped_vpref, 0.3).astype(np.float32)
         if self.crowd_velocities is orca_velocities:
-            p, o = self.crowd_params, self.obstacles
-            mn = int(p.max_neighbors)
-            return (
-                self.ped_pref, max_speed, ep, ev, er, ea, self.ped_ignore_robot,
-                o.point, o.direction, o.next, o.prev, o.convex, o.count,
-                o.tree_edge, o.tree_left, o.tree_right,
-                np.float32(p.neighbor_dist), mn, np.float32(p.time_horizon),
-                np.float32(p.time_horizon_obst), np.float32(p.dt), self._orca_out,
-            ) + orca_scratch(self.num_envs, o.point.shape[1], mn)  # fmt: skip
+            return OrcaStep.build(
+                self.ped_pos, self.ped_vel, self.ped_pref, self.ped_radius, max_speed,
+                self.ped_active, self.ped_ignore_robot, ep, ev, er, ea,
+                self.obstacles, self.crowd_params, self._orca_out,
+            )  # fmt: skip
         self.crowd_velocities(
             self.ped_pos,
             self.ped_vel,
@@ -601,12 +598,7 @@ class World:
         self.time += cfg.control_dt
         sensor = None
         if sense_into is not None:
-            fpv, bev, ranges = sense_into
-            sensor = (
-                (self.weather, self.seed, self.steps)
-                + self.sensors.kernel_tables(E)
-                + (fpv, bev, ranges)
-            )
+            sensor = self.sensors.kernel_args(self.weather, self.seed, self.steps, sense_into)
         physics_step(
             *self._physics_groups(v_cmd, w_cmd, collision, min_ped),
             crowd,

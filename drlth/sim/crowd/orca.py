@@ -40,6 +40,7 @@ Inactive slots are neither neighbours nor stepped: their new velocity is 0.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -88,6 +89,71 @@ class OrcaParams:
                 f"OrcaParams.dt={self.dt} must not exceed time_horizon={self.time_horizon} "
                 f"or time_horizon_obst={self.time_horizon_obst}"
             )
+
+
+class OrcaStep(NamedTuple):
+    """The arguments of :func:`orca_env` after ``e``, by name (:meth:`build`). E
+    environments, M pedestrians, Mx external agents, V obstacle vertices per environment.
+    One level of fields: the step's parallel loop takes a named tuple, not a named tuple of
+    named tuples."""
+
+    # the cooperating agents (pedestrians), read only
+    pos: np.ndarray  #: float32 [E, M, 2] [m]
+    vel: np.ndarray  #: float32 [E, M, 2] old velocities [m/s]
+    pref: np.ndarray  #: float32 [E, M, 2] preferred velocities [m/s]
+    radius: np.ndarray  #: float32 [E, M] [m]
+    max_speed: np.ndarray  #: float32 [E, M] [m/s]
+    active: np.ndarray  #: bool [E, M]
+    ignore_robot: np.ndarray  #: bool [E, M] the pedestrian does not see external agent 0
+    # the non-cooperating agents (index 0: the robot)
+    ext_pos: np.ndarray  #: float32 [E, Mx, 2] [m]
+    ext_vel: np.ndarray  #: float32 [E, Mx, 2] [m/s]
+    ext_radius: np.ndarray  #: float32 [E, Mx] [m]
+    ext_active: np.ndarray  #: bool [E, Mx]
+    # the static obstacles (:class:`~drlth.sim.crowd.obstacles.ObstacleSet`'s arrays)
+    o_point: np.ndarray  #: float32 [E, V, 2]
+    o_direction: np.ndarray  #: float32 [E, V, 2]
+    o_next: np.ndarray  #: int32 [E, V]
+    o_prev: np.ndarray  #: int32 [E, V]
+    o_convex: np.ndarray  #: bool [E, V]
+    o_count: np.ndarray  #: int32 [E]
+    o_tree_edge: np.ndarray  #: int32 [E, V]
+    o_tree_left: np.ndarray  #: int32 [E, V]
+    o_tree_right: np.ndarray  #: int32 [E, V]
+    # :class:`OrcaParams`, float32 like RVO2
+    neighbor_dist: np.float32  #: [m]
+    max_neighbors: int
+    time_horizon: np.float32  #: [s]
+    time_horizon_obst: np.float32  #: [s]
+    dt: np.float32  #: [s]
+    out: np.ndarray  #: float32 [E, M, 2] the new velocities (never ``vel``)
+    # scratch (:func:`orca_scratch`), one row per env
+    lines: np.ndarray  #: float32 [E, 2, V + 2 * max_neighbors + 1, 4] lines, projected lines
+    nbi: np.ndarray  #: int64 [E, 2, max_neighbors + 1] agent, external neighbours
+    nbd: np.ndarray  #: float32 [E, 2, max_neighbors + 1] their squared distances
+    onb: np.ndarray  #: int64 [E, V + 1] obstacle neighbours
+    onb_d: np.ndarray  #: float32 [E, V + 1] their squared distances
+    stack: np.ndarray  #: int64 [E, 2 * V + 4, 2] the k-d tree walk's stack
+
+    @classmethod
+    def build(
+        cls,
+        pos, vel, pref, radius, max_speed, active, ignore_robot,
+        ext_pos, ext_vel, ext_radius, ext_active,
+        obstacles: ObstacleSet, params: OrcaParams, out: np.ndarray,
+    ) -> OrcaStep:  # fmt: skip
+        """The step's arguments (arrays as the fields), with new scratch for its E envs."""
+        o = obstacles
+        mn = int(params.max_neighbors)
+        return cls(
+            pos, vel, pref, radius, max_speed, active, ignore_robot,
+            ext_pos, ext_vel, ext_radius, ext_active,
+            o.point, o.direction, o.next, o.prev, o.convex, o.count,
+            o.tree_edge, o.tree_left, o.tree_right,
+            np.float32(params.neighbor_dist), mn, np.float32(params.time_horizon),
+            np.float32(params.time_horizon_obst), np.float32(params.dt), out,
+            *orca_scratch(pos.shape[0], o.point.shape[1], mn),
+        )  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
@@ -591,16 +657,18 @@ def orca_scratch(n_env, n_vert, max_neighbors):
 
 
 @njit(cache=True)
-def orca_env(
-    e,
-    pos, vel, pref, radius, max_speed, active,
-    ext_pos, ext_vel, ext_radius, ext_active, ignore_robot,
-    o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
-    neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, dt, out,
-    lines_s, nbi_s, nbd_s, onb_s, onb_d_s, stack_s,
-):  # fmt: skip
-    """Environment ``e``'s part of :func:`_orca_kernel` (arguments as there), with its row
-    of :func:`orca_scratch`: new velocities of its pedestrians into ``out[e]``."""
+def orca_env(e, c):
+    """New velocities of environment ``e``'s pedestrians into ``c.out[e]``, ``c`` an
+    :class:`OrcaStep` (:func:`_orca_kernel` for every env)."""
+    pos, vel, pref, radius = c.pos, c.vel, c.pref, c.radius
+    max_speed, active, ignore_robot = c.max_speed, c.active, c.ignore_robot
+    ext_pos, ext_vel, ext_radius, ext_active = c.ext_pos, c.ext_vel, c.ext_radius, c.ext_active
+    o_pt, o_dir, o_next, o_prev = c.o_point, c.o_direction, c.o_next, c.o_prev
+    o_convex, o_count = c.o_convex, c.o_count
+    t_edge, t_left, t_right = c.o_tree_edge, c.o_tree_left, c.o_tree_right
+    neighbor_dist, max_neighbors, dt = c.neighbor_dist, c.max_neighbors, c.dt
+    time_horizon, time_horizon_obst = c.time_horizon, c.time_horizon_obst
+    out = c.out
     n_agent = pos.shape[1]
     n_ext = ext_pos.shape[1]
     mn = max(max_neighbors, 0)
@@ -608,15 +676,15 @@ def orca_env(
     inv_th = _ONE / time_horizon
     inv_tho = _ONE / time_horizon_obst
     inv_dt = _ONE / dt
-    lines = lines_s[0]
-    proj = lines_s[1]
-    nb = nbi_s[0]
-    nb_d = nbd_s[0]
-    xb = nbi_s[1]
-    xb_d = nbd_s[1]
-    onb = onb_s
-    onb_d = onb_d_s
-    stack = stack_s
+    lines = c.lines[e, 0]
+    proj = c.lines[e, 1]
+    nb = c.nbi[e, 0]
+    nb_d = c.nbd[e, 0]
+    xb = c.nbi[e, 1]
+    xb_d = c.nbd[e, 1]
+    onb = c.onb[e]
+    onb_d = c.onb_d[e]
+    stack = c.stack[e]
     for i in range(n_agent):
         if not active[e, i]:
             out[e, i, 0] = _ZERO
@@ -710,28 +778,12 @@ def orca_env(
 
 
 @njit(cache=True)
-def _orca_kernel(
-    pos, vel, pref, radius, max_speed, active,
-    ext_pos, ext_vel, ext_radius, ext_active, ignore_robot,
-    o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
-    neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, dt, out,
-):  # fmt: skip
-    n_env = pos.shape[0]
-    lines_all, nbi_all, nbd_all, onb_all, onb_d_all, stack_all = orca_scratch(
-        n_env, o_pt.shape[1], max_neighbors
-    )
+def _orca_kernel(c):
     # environments are independent. A serial loop: the world steps ORCA inside its own
     # parallel region (drlth.sim.physics), this batched form serves direct calls and tests,
     # and a second parallel kernel would only add its compile time.
-    for e in range(n_env):
-        orca_env(
-            e,
-            pos, vel, pref, radius, max_speed, active,
-            ext_pos, ext_vel, ext_radius, ext_active, ignore_robot,
-            o_pt, o_dir, o_next, o_prev, o_convex, o_count, t_edge, t_left, t_right,
-            neighbor_dist, max_neighbors, time_horizon, time_horizon_obst, dt, out,
-            lines_all[e], nbi_all[e], nbd_all[e], onb_all[e], onb_d_all[e], stack_all[e],
-        )  # fmt: skip
+    for e in range(c.pos.shape[0]):
+        orca_env(e, c)
 
 
 def _f32(name: str, arr, shape: tuple[int, ...]) -> np.ndarray:
@@ -849,15 +901,11 @@ def orca_velocities(
     ):
         # Every agent must see its neighbours' old velocities: never write in place.
         out = np.empty_like(pos)
-    o = obstacles
     _orca_kernel(
-        pos, vel, pref_vel, radius, max_speed, active,
-        ext_pos, ext_vel, ext_radius, ext_active, ped_ignore_robot,
-        o.point, o.direction, o.next, o.prev, o.convex, o.count, o.tree_edge, o.tree_left,
-        o.tree_right,
-        np.float32(params.neighbor_dist), int(params.max_neighbors),
-        np.float32(params.time_horizon), np.float32(params.time_horizon_obst),
-        np.float32(params.dt), out,
+        OrcaStep.build(
+            pos, vel, pref_vel, radius, max_speed, active, ped_ignore_robot,
+            ext_pos, ext_vel, ext_radius, ext_active, obstacles, params, out,
+        )
     )  # fmt: skip
     if result is not None and result is not out:
         result[...] = out

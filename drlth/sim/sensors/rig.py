@@ -15,6 +15,8 @@ environment depends only on its own inputs, not on its slot in the batch.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -37,105 +39,117 @@ from drlth.sim.sensors.lidar import beam_directions, lidar_scan, lidar_weather
 from drlth.sim.sensors.raster import chebyshev_clearance, pack_map
 
 
+class SensorArgs(NamedTuple):
+    """The arguments of :func:`observe_env` after the scene, by name
+    (:meth:`SensorRig.kernel_args`): the step's frame, the rig's tables (built once, read
+    only), the output buffers and scratch. One level of fields: the step's parallel loop
+    takes a named tuple, not a named tuple of named tuples."""
+
+    weather: np.ndarray  #: int64 [E] weather codes (:class:`Weather`)
+    seed: np.ndarray  #: uint64 [E] seeds of the perception errors
+    step: np.ndarray  #: int64 [E] step counters (a new draw each step)
+    # the weather models
+    wtab: np.ndarray  #: float64 [4, N_WEATHER_PARAMS] from ``weather_table``
+    p_miss: np.ndarray  #: float64 [4, H*W] camera miss probability per weather and pixel
+    miss_any: np.ndarray  #: bool [4] whether any of a weather's ``p_miss`` is > 0
+    # the LiDAR's beams
+    dir_c: np.ndarray  #: float64 [R] robot-frame beam directions (cosine)
+    dir_s: np.ndarray  #: float64 [R] (sine)
+    lidar_range: float  #: [m] range reported when nothing is hit
+    # the BEV map's cells (:class:`~drlth.sim.sensors.bev.BevTables`)
+    bev_x: np.ndarray  #: float64 [S*S] robot-frame forward coordinate of the cells [m]
+    bev_y: np.ndarray  #: float64 [S*S] robot-frame left coordinate [m]
+    bev_inner: np.ndarray  #: int32 [N] flat indices of the cells within the LiDAR range
+    bev_inner_x: np.ndarray  #: float64 [N]
+    bev_inner_y: np.ndarray  #: float64 [N]
+    bev_inner_dist: np.ndarray  #: float64 [N]
+    bev_inner_beam: np.ndarray  #: int32 [N]
+    bev_size: int  #: S [cells]
+    bev_cell: float  #: [m]
+    # the camera's mount and pixels (:class:`~drlth.sim.sensors.camera.CameraTables`)
+    #: float64 [6] camera_x, camera_y, camera_height, camera_range [m], focal [pixels],
+    #: pitch [rad]
+    cam: np.ndarray
+    cam_dx: np.ndarray  #: float64 [H*W] ray direction, robot frame
+    cam_dy: np.ndarray
+    cam_dz: np.ndarray
+    cam_tg: np.ndarray  #: float64 [H*W] ray parameter of the ground point
+    cam_pix: np.ndarray  #: int32 [N] flat indices of the valid pixels
+    cam_pix_gx: np.ndarray  #: float64 [N]
+    cam_pix_gy: np.ndarray  #: float64 [N]
+    cam_pix_s: np.ndarray  #: float64 [N]
+    cam_pix_ray: np.ndarray  #: int32 [N]
+    cam_ray_c: np.ndarray  #: float64 [K] robot-frame directions of the occluder rays
+    cam_ray_s: np.ndarray
+    # the map
+    code: np.ndarray  #: uint8 [Y, X] packed codes (bit 0 drivable, bit 1 occluder)
+    clearance: np.ndarray  #: uint8 [Y, X] Chebyshev clearance of ``code``
+    ox: float  #: world x of the corner of cell (0, 0) [m]
+    oy: float  #: world y [m]
+    res: float  #: cell side [m]
+    # outputs and scratch, E rows each
+    fpv: np.ndarray  #: uint8 [E, H, W] output
+    bev: np.ndarray  #: uint8 [E, S, S] output
+    ranges: np.ndarray  #: float32 [E, R] output [m]
+    vis: np.ndarray  #: float32 [E, R] scratch: per-beam visible range
+    occ: np.ndarray  #: float64 [E, K] scratch: distance to the first occluder per ray
+    #: int32 [E, 2, N] scratch (N >= the inner BEV cells and the valid FPV pixels)
+    cells: np.ndarray
+
+
 @njit(cache=True)
-def observe_env(
-    e,
-    pose,
-    discs,
-    boxes,
-    weather,
-    seed,
-    step,
-    wtab,
-    p_miss,
-    miss_any,
-    dir_c,
-    dir_s,
-    lidar_range,
-    bx,
-    by,
-    binner,
-    bix,
-    biy,
-    bidist,
-    bibeam,
-    bev_size,
-    bev_cell,
-    cam,
-    tdx,
-    tdy,
-    tdz,
-    ttg,
-    tpix,
-    tpgx,
-    tpgy,
-    tps,
-    tpray,
-    ray_c,
-    ray_s,
-    code,
-    clear,
-    ox,
-    oy,
-    res,
-    vis,
-    occ,
-    cells,
-    fpv,
-    bev,
-    ranges,
-):
+def observe_env(e, pose, discs, boxes, s):
     """Environment ``e``'s part of :func:`observe_batch` (arguments as there)."""
     x = pose[e, 0]
     y = pose[e, 1]
     yaw = pose[e, 2]
-    w = weather[e]
-    sd = seed[e]
-    st = step[e]
+    w = s.weather[e]
+    sd = s.seed[e]
+    st = s.step[e]
+    wtab = s.wtab
+    cam = s.cam
+    ranges = s.ranges[e]
+    vis = s.vis[e]
+    cells = s.cells[e]
+    bev = s.bev[e]
+    fpv = s.fpv[e]
     lidar_scan(
-        x, y, yaw, discs[e], boxes[e], dir_c, dir_s, lidar_range, clear, ox, oy, res,
-        ranges[e],
+        x, y, yaw, discs[e], boxes[e], s.dir_c, s.dir_s, s.lidar_range, s.clearance,
+        s.ox, s.oy, s.res, ranges,
     )  # fmt: skip
     lidar_weather(
-        ranges[e], vis[e], lidar_range, wtab[w, P_DROPOUT], wtab[w, P_SPURIOUS],
+        ranges, vis, s.lidar_range, wtab[w, P_DROPOUT], wtab[w, P_SPURIOUS],
         wtab[w, P_SPUR_MIN], wtab[w, P_SPUR_MAX], sd, st,
     )  # fmt: skip
     bev_render(
-        x, y, yaw, discs[e], boxes[e], vis[e], bx, by, binner, bix, biy, bidist, bibeam,
-        bev_size, bev_cell, code, ox, oy, res, cells[e], bev[e],
+        x, y, yaw, discs[e], boxes[e], vis, s.bev_x, s.bev_y, s.bev_inner, s.bev_inner_x,
+        s.bev_inner_y, s.bev_inner_dist, s.bev_inner_beam, s.bev_size, s.bev_cell, s.code,
+        s.ox, s.oy, s.res, cells, bev,
     )  # fmt: skip
-    bev_flip(bev[e], wtab[w, P_BEV_FLIP], sd, st)
+    bev_flip(bev, wtab[w, P_BEV_FLIP], sd, st)
     fpv_render(
         x, y, yaw, discs[e], boxes[e], cam[0], cam[1], cam[2], cam[3], cam[4], cam[5],
-        tdx, tdy, tdz, ttg, tpix, tpgx, tpgy, tps, tpray, ray_c, ray_s, code, clear,
-        ox, oy, res, occ[e], cells[e], fpv[e],
+        s.cam_dx, s.cam_dy, s.cam_dz, s.cam_tg, s.cam_pix, s.cam_pix_gx, s.cam_pix_gy,
+        s.cam_pix_s, s.cam_pix_ray, s.cam_ray_c, s.cam_ray_s, s.code, s.clearance,
+        s.ox, s.oy, s.res, s.occ[e], cells, fpv,
     )  # fmt: skip
-    fpv_weather(fpv[e], tpix, p_miss[w], miss_any[w], wtab[w, P_CAM_FLIP], sd, st)
+    fpv_weather(fpv, s.cam_pix, s.p_miss[w], s.miss_any[w], wtab[w, P_CAM_FLIP], sd, st)
 
 
 @njit(cache=True)
-def observe_batch(pose, *args):
+def observe_batch(pose, discs, boxes, s):
     """All sensors of E environments (see the module docstring), one after the other on
     the calling thread. The step's parallel region renders them per env
     (:func:`~drlth.sim.physics.physics_step`); what is left to this kernel (the first frame
     of an episode, :meth:`SensorRig.observe`) is a few envs at a time, where waking the
     worker threads would cost more than it saves, and one kernel for both compiles once.
 
-    Arguments, after ``pose``: discs, boxes, weather, seed, step, then
-    ``SensorRig.kernel_tables(E)``, then fpv, bev, ranges:
-
     :param pose: float64 [E, 3]; discs float32 [E, Md, 4]; boxes float32 [E, Mb, 6].
-    :param weather: int64 [E] weather codes; seed uint64 [E]; step int64 [E].
-    :param wtab: float64 [4, N_WEATHER_PARAMS] from ``weather_table``.
-    :param p_miss: float64 [4, H*W] camera miss probability per weather and pixel;
-        miss_any: bool [4] whether any is > 0.
-    :param cam: float64 [6] camera_x, camera_y, camera_height, camera_range, focal, pitch.
-    :param vis: float32 [E, R] scratch; occ: float64 [E, K] scratch; cells: int32 [E, 2, N]
-        scratch (N >= the inner BEV cells and the valid FPV pixels).
-    :param fpv: uint8 [E, H, W]; bev: uint8 [E, S, S]; ranges: float32 [E, R] outputs.
+    :param s: :class:`SensorArgs` for these E envs: the fpv, bev and ranges buffers are
+        written.
     """
     for e in range(pose.shape[0]):
-        observe_env(e, pose, *args)
+        observe_env(e, pose, discs, boxes, s)
 
 
 class SensorRig:
@@ -181,10 +195,6 @@ class SensorRig:
             c.camera_occluder_rays,
         )
         t = self.cam_tables
-        self._cam = np.array(
-            [c.camera_x, c.camera_y, c.camera_height, c.camera_range, t.focal, t.pitch],
-            np.float64,
-        )
         self.weather_table = weather_table(c.weather)  # float64 [4, P]
         self.camera_miss = np.ascontiguousarray(
             np.stack(
@@ -192,7 +202,24 @@ class SensorRig:
             )
             * t.valid
         )  # float64 [4, H*W]
-        self._miss_any = np.ascontiguousarray((self.camera_miss > 0.0).any(axis=1))
+        b = self.bev_tables
+        mount = [c.camera_x, c.camera_y, c.camera_height, c.camera_range, t.focal, t.pitch]
+        # the tables of every call of kernel_args (the frame and buffers: per call)
+        self._args = SensorArgs(
+            weather=None, seed=None, step=None,
+            wtab=self.weather_table, p_miss=self.camera_miss,
+            miss_any=np.ascontiguousarray((self.camera_miss > 0.0).any(axis=1)),
+            dir_c=self.dir_c, dir_s=self.dir_s, lidar_range=float(c.lidar_range),
+            bev_x=b.x, bev_y=b.y, bev_inner=b.inner, bev_inner_x=b.inner_x,
+            bev_inner_y=b.inner_y, bev_inner_dist=b.inner_dist, bev_inner_beam=b.inner_beam,
+            bev_size=c.bev_size, bev_cell=float(c.bev_cell),
+            cam=np.array(mount, np.float64), cam_dx=t.dx, cam_dy=t.dy, cam_dz=t.dz,
+            cam_tg=t.tg, cam_pix=t.pix, cam_pix_gx=t.pix_gx, cam_pix_gy=t.pix_gy,
+            cam_pix_s=t.pix_s, cam_pix_ray=t.pix_ray, cam_ray_c=t.ray_c, cam_ray_s=t.ray_s,
+            code=self.code, clearance=self.clearance, ox=float(self.origin[0]),
+            oy=float(self.origin[1]), res=self.resolution,
+            fpv=None, bev=None, ranges=None, vis=None, occ=None, cells=None,
+        )  # fmt: skip
         self._vis = np.zeros((0, c.beams), np.float32)
         self._occ = np.zeros((0, c.camera_occluder_rays), np.float64)
         self._n_cells = max(len(self.bev_tables.inner), len(t.pix), 1)
@@ -207,26 +234,27 @@ class SensorRig:
             np.zeros((num_envs, c.beams), np.float32),
         )
 
-    def kernel_tables(self, num_envs: int) -> tuple:
-        """The arguments of :func:`observe_batch` between ``step`` and the outputs (tables,
-        map, scratch for ``num_envs`` envs), in its order. Also used by the fused step
-        (:func:`drlth.sim.physics.physics_step`)."""
+    def kernel_args(
+        self,
+        weather: np.ndarray,
+        seed: np.ndarray,
+        step: np.ndarray,
+        out: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> SensorArgs:
+        """The arguments of :func:`observe_batch` after the scene (no checks): the frame
+        (weather int64 [E], seed uint64 [E], step int64 [E]), the rig's tables, and the
+        buffers ``out`` (fpv, bev, ranges from :meth:`allocate`) with scratch for their E
+        envs. Also used by the fused step (:func:`drlth.sim.physics.physics_step`)."""
         c = self.config
-        if self._vis.shape[0] < num_envs:
-            self._vis = np.zeros((num_envs, c.beams), np.float32)
-            self._occ = np.zeros((num_envs, c.camera_occluder_rays), np.float64)
-            self._cells = np.zeros((num_envs, 2, self._n_cells), np.int32)
-        b = self.bev_tables
-        t = self.cam_tables
-        e = num_envs
-        return (
-            self.weather_table, self.camera_miss, self._miss_any,
-            self.dir_c, self.dir_s, float(c.lidar_range),
-            b.x, b.y, b.inner, b.inner_x, b.inner_y, b.inner_dist, b.inner_beam, c.bev_size,
-            float(c.bev_cell), self._cam, t.dx, t.dy, t.dz, t.tg, t.pix, t.pix_gx, t.pix_gy,
-            t.pix_s, t.pix_ray, t.ray_c, t.ray_s,
-            self.code, self.clearance, float(self.origin[0]), float(self.origin[1]),
-            self.resolution, self._vis[:e], self._occ[:e], self._cells[:e],
+        fpv, bev, ranges = out
+        e = fpv.shape[0]
+        if self._vis.shape[0] < e:
+            self._vis = np.zeros((e, c.beams), np.float32)
+            self._occ = np.zeros((e, c.camera_occluder_rays), np.float64)
+            self._cells = np.zeros((e, 2, self._n_cells), np.int32)
+        return self._args._replace(
+            weather=weather, seed=seed, step=step, fpv=fpv, bev=bev, ranges=ranges,
+            vis=self._vis[:e], occ=self._occ[:e], cells=self._cells[:e],
         )  # fmt: skip
 
     def _check(self, pose, discs, boxes, weather, seed, step):
@@ -302,7 +330,5 @@ class SensorRig:
                     f"out buffer {name} must be a C-contiguous {np.dtype(dt).name} array of "
                     f"shape {shape}, got {a.dtype} {a.shape}"
                 )
-        observe_batch(
-            pose, discs, boxes, weather, seed, step, *self.kernel_tables(e), fpv, bev, ranges
-        )
+        observe_batch(pose, discs, boxes, self.kernel_args(weather, seed, step, out))
         return fpv, bev, ranges

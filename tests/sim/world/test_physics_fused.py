@@ -85,7 +85,7 @@ def _fused_step(w, v_cmd, w_cmd, n_threads):
     min_ped = np.full(E, np.inf)
     w.steps += 1
     out = w.sensors.allocate(E)
-    sensor = (w.weather, w.seed, w.steps) + w.sensors.kernel_tables(E) + out
+    sensor = w.sensors.kernel_args(w.weather, w.seed, w.steps, out)
     crowd = w._crowd()
     assert crowd is not None  # ORCA: computed inside the fused region
     physics_step(*w._physics_groups(v_cmd, w_cmd, collision, min_ped), crowd, sensor, n_threads)
