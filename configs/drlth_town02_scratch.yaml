@@ -13,6 +13,8 @@ history: 6                      # frames t-5..t (paper)
 init_log_std: [-1.0, -1.0]      # decision: std 0.37 on v and w (default 0.61 left the road sooner)
 model:
   name: drlth
+  encoder_channels: [8, 16, 16]  # decision: time to competence (docs/DECISIONS.md); the
+                                 # fourth session's three seeds ran at [16, 32, 32]
 ppo:
   learning_rate: 1.0e-4         # paper
   gamma: 0.99                   # paper

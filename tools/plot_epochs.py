@@ -11,7 +11,8 @@ is its ``ppo.n_epochs``; any other word, e.g. ``8/16/16``, is a label such as th
 widths) and the env steps/s of ``drlth bench train`` at that setting (docs/TRAINING.md). The
 left panel is against env steps, the right against ``steps / STEPS_PER_S`` minutes: the
 compute that a core needs for them, without the validation episodes and whatever else shared
-the machine. Lines are the rolling training SR, dots the validation SR (deterministic).
+the machine. Lines are the rolling training SR, dots the validation SR (deterministic), both
+of the first curriculum stage (a promoted run's stage-2 rows are left out).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ def main(argv=None) -> int:
     colours: dict[str, str] = {}
     for log, setting, sps in a.run:
         rows = [r for r in csv.DictReader(open(log)) if r.get("global_step")]
+        rows = [r for r in rows if r.get("stage", "0") in ("0", "")]  # stage 1 (Task 1) only
         steps = [float(r["global_step"]) for r in rows]
         sr = [float(r["rolling_sr"]) for r in rows]
         name = f"{setting} epochs" if setting.isdigit() else setting
