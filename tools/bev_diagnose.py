@@ -38,12 +38,6 @@ def main(argv=None) -> int:
     from drlth.perception.checkpoint import load_network
     from drlth.perception.data.bevtarget import rasterise_points
     from drlth.perception.data.classes import IGNORE, PointClass
-    from drlth.perception.data.semantickitti import (
-        load_scan,
-        point_classes,
-        read_bev,
-        scan_semantic_kitti,
-    )
     from drlth.perception.datasets import point_set
     from drlth.perception.trainconfig import PointData
 
@@ -52,23 +46,18 @@ def main(argv=None) -> int:
     net.eval()
     S, c = net.cfg.grid_size, net.cfg.cell
     for root in a.folders:
-        scans = point_set(PointData(root=root, target="maps"), net.cfg, 0)
-        labelled = scan_semantic_kitti(root, None, labels=True, bev=True)
+        scans = point_set(PointData(root=root, target="maps"), net.cfg, 0, classes=True)
         conf = {k: np.zeros((2, 2), np.int64) for k in ("observed", "unobserved")}
         lidar_free = lidar_free_target_0 = target_1 = target_1_lidar_not_free = 0
         dist = {"hit": [], "miss": []}
         for i in range(len(scans)):
-            pts, target = scans.get(i)
-            s = labelled[i]
-            assert s.bev == scans.samples[i].bev
-            raw, lab = load_scan(s)
-            cls = point_classes(lab, str(s.labels))
-            seen = rasterise_points(raw, cls, S, c, IGNORE)
-            tgt = read_bev(s.bev, S)
+            pts, target = scans.get(i)  # the points of the grid, the simulator's map
+            cls = scans.classes_of(i)
+            seen = rasterise_points(pts, cls, S, c, IGNORE)
             lidar_free += int((seen == 1).sum())
-            lidar_free_target_0 += int(((seen == 1) & (tgt == 0)).sum())
-            target_1 += int((tgt == 1).sum())
-            target_1_lidar_not_free += int(((seen == 0) & (tgt == 1)).sum())
+            lidar_free_target_0 += int(((seen == 1) & (target == 0)).sum())
+            target_1 += int((target == 1).sum())
+            target_1_lidar_not_free += int(((seen == 0) & (target == 1)).sum())
             with torch.no_grad():
                 pred = (net(torch.from_numpy(pts)[None])[0, 0] > 0).numpy().astype(np.int64)
             obs = seen != IGNORE
@@ -76,7 +65,7 @@ def main(argv=None) -> int:
             for k, m in (("observed", obs & valid), ("unobserved", ~obs & valid)):
                 np.add.at(conf[k], (target[m].astype(np.int64), pred[m]), 1)
             ob = cls == PointClass.OBSTACLE
-            walls = rasterise_points(raw[ob], cls[ob], S, c, IGNORE) != IGNORE
+            walls = rasterise_points(pts[ob], cls[ob], S, c, IGNORE) != IGNORE
             d = nd.distance_transform_edt(~walls) if walls.any() else np.full(walls.shape, np.inf)
             road = obs & (target == 1)
             dist["hit"] += d[road & (pred == 1)].tolist()

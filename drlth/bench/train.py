@@ -145,7 +145,7 @@ def run(args) -> dict[str, Any]:
     result: dict[str, Any] = {
         "env_id": args.env,
         "model": args.model,
-        "encoder_channels": list(cfg.model.get("encoder_channels", ())) or None,
+        "encoder_channels": args.encoder_channels,
         "num_envs": args.num_envs,
         "n_steps": args.n_steps,
         "n_epochs": args.epochs,

@@ -84,9 +84,8 @@ class PointSet:
     """Scans of ``samples`` cropped to the BEV grid, with their targets.
 
     :param seed: seed of the per-scan draw of ``data.max_points`` points and of the heights
-        drawn by the ``walls`` augmentation.
-    :param classes: keep each point's :class:`~.data.classes.PointClass` (the samples must
-        carry labels), which :meth:`batch`'s ``walls`` needs.
+        drawn by the ``walls`` augmentation (which needs samples with labels: each point's
+        :class:`~.data.classes.PointClass` is kept when they have them).
     """
 
     def __init__(
@@ -96,15 +95,11 @@ class PointSet:
         grid_size: int,
         cell: float,
         seed: int = 0,
-        classes: bool = False,
     ) -> None:
         self.samples = list(samples)
         self.data = data
         self.size, self.cell = grid_size, cell
         self.seed = seed
-        self.classes = classes
-        if classes and any(s.labels is None for s in self.samples):
-            raise ValueError("PointSet(classes=True) needs samples with labels")
         self._cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray | None]] | None = (
             {} if data.cache else None
         )
@@ -123,10 +118,10 @@ class PointSet:
         return pts, target
 
     def classes_of(self, i: int) -> np.ndarray:
-        """uint8 ``[P]`` classes of :meth:`get`'s points (with ``classes=True`` only)."""
+        """uint8 ``[P]`` classes of :meth:`get`'s points (samples with labels only)."""
         cls = self._item(i)[2]
         if cls is None:
-            raise ValueError("this PointSet keeps no point classes (classes=False)")
+            raise ValueError(f"scan {i} has no point labels: its classes are unknown")
         return cls
 
     def _item(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -150,7 +145,7 @@ class PointSet:
             pick = np.sort(rng.choice(len(pts), self.data.max_points, replace=False))
             pts = pts[pick]
             cls = cls[pick] if cls is not None else None
-        item = (np.ascontiguousarray(pts), target, cls if self.classes else None)
+        item = (np.ascontiguousarray(pts), target, cls)
         if self._cache is not None:
             self._cache[i] = item
         return item
@@ -180,12 +175,13 @@ class PointSet:
 
 
 def point_set(data: PointData, net_cfg, seed: int, classes: bool = False) -> PointSet:
-    """The scans of ``data`` for a BEV network of ``net_cfg``'s grid (with their points'
-    classes when ``classes``: the ``walls`` augmentation needs them)."""
+    """The scans of ``data`` for a BEV network of ``net_cfg``'s grid, read with their point
+    labels when the target is ``points`` or ``classes`` asks for them (the ``walls``
+    augmentation needs the points' classes)."""
     samples = scan_semantic_kitti(
         data.root,
         data.sequences,
         labels=data.target == "points" or classes,
         bev=data.target == "maps",
     )
-    return PointSet(samples, data, net_cfg.grid_size, net_cfg.cell, seed, classes)
+    return PointSet(samples, data, net_cfg.grid_size, net_cfg.cell, seed)
