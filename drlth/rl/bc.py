@@ -41,6 +41,7 @@ import torch
 
 from drlth.errors import CheckpointError
 from drlth.rl.alloc import keep_freed_memory
+from drlth.rl.augment import mirror_batch
 from drlth.rl.ppo import action_bounds, evaluate_batch
 from drlth.rl.storage import FrameRolloutStorage, compute_gae
 from drlth.rl.vecinfo import final_info_value
@@ -156,6 +157,7 @@ def fit_bc(
     log=print,
     progress: Callable[[int], None] | None = None,
     deadline: float | None = None,
+    mirror: float = 0.0,
 ) -> list[dict]:
     """Fit mean and value of ``model`` to the labels in ``st`` (module docstring's loss).
 
@@ -163,6 +165,9 @@ def fit_bc(
     :param progress: called with 1 after each minibatch (a progress bar's ``update``).
     :param deadline: a ``time.perf_counter()`` value: no epoch starts after it (the first
         always runs).
+    :param mirror: probability that a chunk of a minibatch is mirrored left to right
+        (:func:`drlth.rl.augment.mirror_batch`); 0 (the default) draws nothing from the
+        seed's generator, so a fit without it is the same as before the option existed.
 
     :returns: one dict per epoch (mean action MSE, value MSE, seconds).
     """
@@ -192,6 +197,8 @@ def fit_bc(
         for g in order:
             i, ch = groups[g]
             b = stores[i].chunk_batch(ch, chunk_len)
+            if mirror > 0.0:
+                mirror_batch(b, rng.random(len(ch)) < mirror)
             out = evaluate_batch(model, b)
             dev = out.mean.device
             da = (out.mean - torch.from_numpy(b["actions"]).to(dev)) ** 2  # [B, 2]

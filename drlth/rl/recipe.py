@@ -527,7 +527,7 @@ def phase_demos(rc: Recipe, name: str = "demos") -> dict[str, Any]:
     return {"demos": "demos/demos.npz", "summary": summary}
 
 
-def _fit(rc: Recipe, name: str, model, data, epochs, lr, seed, deadline, round=None):
+def _fit(rc: Recipe, name: str, model, data, epochs, lr, seed, deadline, round=None, mirror=0.0):
     c = rc.cfg
     L, per_mb = c.ppo.chunk_len, c.ppo.minibatch_size // c.ppo.chunk_len
     n_mb = sum(-(-x.num_envs * -(-x.n_steps // L) // per_mb) for x in data)  # ceil divisions
@@ -550,6 +550,7 @@ def _fit(rc: Recipe, name: str, model, data, epochs, lr, seed, deadline, round=N
             log=log,
             progress=bar.update,
             deadline=deadline,
+            mirror=mirror,
         )
     return hist
 
@@ -559,7 +560,15 @@ def phase_bc(rc: Recipe, name: str = "bc") -> dict[str, Any]:
     ph = rc.rcfg.bc
     model = rc.new_model()
     hist = _fit(
-        rc, name, model, [rc.demos()], ph.epochs, ph.learning_rate, rc.cfg.seed, rc.deadline(name)
+        rc,
+        name,
+        model,
+        [rc.demos()],
+        ph.epochs,
+        ph.learning_rate,
+        rc.cfg.seed,
+        rc.deadline(name),
+        mirror=ph.mirror,
     )
     rel = rc.save_model(model, "bc/model")
     val = rc.select(name, model)
@@ -606,7 +615,18 @@ def phase_dagger(rc: Recipe, name: str = "dagger") -> dict[str, Any]:
                 **{k: summary[k] for k in ("samples", "episodes", "success_rate")},
             )
             data.append(st)
-            _fit(rc, name, model, data, ph.epochs, ph.learning_rate, c.seed + r, deadline, r)
+            _fit(
+                rc,
+                name,
+                model,
+                data,
+                ph.epochs,
+                ph.learning_rate,
+                c.seed + r,
+                deadline,
+                r,
+                mirror=ph.mirror,
+            )
             base = f"dagger/round_{r}"
             save_demos(st, rc.path(f"{base}/data.npz"), summary)
             rel = rc.save_model(model, f"{base}/model")

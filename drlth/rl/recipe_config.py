@@ -49,6 +49,11 @@ def _noise(where: str, value: tuple[float, float]) -> None:
         raise ConfigError(f"{where} must be two finite numbers >= 0, got {list(value)}")
 
 
+def _probability(where: str, value: float) -> None:
+    if isinstance(value, bool) or not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+        raise ConfigError(f"{where} must be a number in [0, 1], got {value!r}")
+
+
 def _env_ids(where: str, value) -> None:
     if value is None:
         return
@@ -95,6 +100,9 @@ class BCPhase:
     """Adam learning rate."""
     log_std: float = -1.5
     """Log-std written into the cloned model (PPO phases may replace it, ``init_log_std``)."""
+    mirror: float = 0.0
+    """Probability that a minibatch chunk is mirrored left to right
+    (:func:`drlth.rl.augment.mirror_batch`); 0: no augmentation."""
     time_share: float = 0.2
     """Share of the recipe's wall-time budget."""
 
@@ -105,6 +113,7 @@ class BCPhase:
             raise ConfigError(f"recipe.bc.learning_rate must be > 0, got {self.learning_rate}")
         if not -6.0 <= self.log_std <= 1.0:
             raise ConfigError(f"recipe.bc.log_std must be in [-6, 1], got {self.log_std}")
+        _probability("recipe.bc.mirror", self.mirror)
         _share("recipe.bc", self.time_share)
 
 
@@ -126,6 +135,9 @@ class DaggerPhase:
     """Adam learning rate of each round's fit (a fresh Adam per round)."""
     noise_std: tuple[float, float] = (0.05, 0.05)
     """Noise std on (v, w) of the student's executed action."""
+    mirror: float = 0.0
+    """Probability that a chunk of each refit's minibatches is mirrored left to right
+    (:func:`drlth.rl.augment.mirror_batch`); 0: no augmentation."""
     hand_on: str = "best"
     """The model the phase hands on to PPO: ``best``, the round of the highest validation
     SR (ties: the later), or ``last``, the last round. *Decision*: the first 90-minute run's
@@ -149,6 +161,7 @@ class DaggerPhase:
         if not self.learning_rate > 0:
             raise ConfigError(f"recipe.dagger.learning_rate must be > 0, got {self.learning_rate}")
         _noise("recipe.dagger.noise_std", self.noise_std)
+        _probability("recipe.dagger.mirror", self.mirror)
         if self.hand_on not in ("best", "last"):
             raise ConfigError(f"recipe.dagger.hand_on must be best or last, got {self.hand_on!r}")
         _env_ids("recipe.dagger.env_ids", self.env_ids)
