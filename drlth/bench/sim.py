@@ -24,10 +24,10 @@ def add_arguments(p) -> None:
         "--omp-wait",
         choices=("passive", "active"),
         default=None,
-        help="OpenMP wait policy of the Numba threads (default: the environment's "
-        "OMP_WAIT_POLICY, else passive as drlth.sim sets it); active keeps the worker "
-        "thread spinning between steps: faster when the simulator runs alone, harmful "
-        "beside other work (docs/ARCHITECTURE.md, Simulator speed)",
+        help="OpenMP wait policy of Numba's parallel kernels (default: the environment's "
+        "OMP_WAIT_POLICY, else passive as drlth.sim sets it). Since the step runs its "
+        "chunks on Python threads, only the raw sensors' kernel uses OpenMP, and this "
+        "benchmark does not call it (docs/ARCHITECTURE.md, Simulator speed)",
     )
     p.add_argument(
         "--threads",

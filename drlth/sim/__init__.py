@@ -1,13 +1,15 @@
 """The batched simulator (world, crowd, traffic, sensors).
 
-Its Numba kernels run ``prange`` over environments. Numba's OpenMP threading
-layer lets idle worker threads spin-wait between parallel regions by default;
-on a machine whose cores are shared with other work (a trainer, other
-simulations) the spinning threads steal the cores the simulator itself needs
-and a step gets several times slower than on one thread. Unless the user chose
-otherwise, OpenMP threads therefore wait passively (``OMP_WAIT_POLICY``). The
-variable is read when the OpenMP runtime loads, so it only reaches runtimes
-loaded after this import.
+A step runs one serial Numba kernel per chunk of consecutive environments, the
+chunks side by side on Python threads (the kernel releases the GIL;
+:func:`drlth.sim.physics.run_chunks`). The raw sensors' renderer
+(:mod:`drlth.sim.sensors.raw`) is the one ``prange`` kernel left. Numba's OpenMP
+threading layer lets idle worker threads spin-wait between parallel regions by
+default; on a machine whose cores are shared with other work (a trainer, other
+simulations) the spinning threads steal the cores the simulator itself needs.
+Unless the user chose otherwise, OpenMP threads therefore wait passively
+(``OMP_WAIT_POLICY``). The variable is read when the OpenMP runtime loads, so it
+only reaches runtimes loaded after this import.
 
 The kernels' Numba cache entries also carry a digest of all of the package's kernel
 sources (:mod:`drlth.sim.kernel_cache`): Numba's own stamp covers a function's file only,

@@ -1,26 +1,34 @@
-"""The physics of one control step of every environment, in one parallel region.
+"""The physics of one control step of every environment, one kernel call per chunk.
 
 :meth:`World.step <drlth.sim.world.World.step>` used to call one kernel per stage
 and sub-step (crowd, pedestrian integration, sensor primitives, traffic, the robot,
 then the sensors), each a parallel region of its own or a serial loop. Environments
-are independent, so :func:`physics_step` runs the whole sequence of one environment
-inside a single ``prange`` over chunks of consecutive environments (one chunk per
-Numba thread): ORCA's new velocities (when the crowd model is ORCA), per sub-step
-pedestrian integration, primitives, traffic and the robot with its collision check,
-then the pedestrians' new goals and the final primitives; then the sensors of the
-chunk's environments. Each stage is a per-env function (``integrate_env``,
+are independent, so :func:`physics_step` runs the whole sequence of each environment
+of a chunk of consecutive environments: ORCA's new velocities (when the crowd model is
+ORCA), per sub-step pedestrian integration, primitives, traffic and the robot with its
+collision check, then the pedestrians' new goals and the final primitives; then the
+sensors of the chunk's environments. :func:`run_chunks` runs the chunks side by side,
+one per thread (the kernel releases the GIL), with one fork and join per step and no
+serial stage between them. Each stage is a per-env function (``integrate_env``,
 ``traffic_env``, ``orca_env``, ``observe_env``, ...; the batched ``traffic_step``,
 ``orca_velocities`` and ``SensorRig.observe`` loop over the same ones), so it computes
 exactly what running the stages one after the other over all envs computes
-(``tests/sim/world/test_physics_fused.py``), with one fork and join per step instead
-of about eight and no serial stage between them.
+(``tests/sim/world/test_physics_fused.py``, for 1, 2, 3, 7 and 64 chunks).
+
+The kernel is serial, and the threads are Python's, because Numba's ``prange`` made the
+step the largest compile of a first run: its parallel loop's gufunc and its caller each
+link and generate code for every callee again (docs/ARCHITECTURE.md, "Compile time on a
+cold cache").
 """
 
 from __future__ import annotations
 
 import math
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
-from numba import njit, prange
+from numba import njit
 
 from drlth.sim.crowd.orca import orca_env
 from drlth.sim.kernels import goals_env, integrate_env, pack_env, robot_env
@@ -39,10 +47,11 @@ def _orca_env(e, c):
         vel[e, i, 1] = out[e, i, 1]
 
 
-@njit(cache=True, parallel=True)
-def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor, n_threads):
-    """Advance every environment by ``params.n_sub`` physics sub-steps of
-    ``params.sub_dt`` seconds.
+@njit(cache=True, nogil=True)
+def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor, lo, hi):
+    """Advance environments ``lo`` to ``hi - 1`` by ``params.n_sub`` physics sub-steps of
+    ``params.sub_dt`` seconds (:func:`run_chunks` calls it for each chunk of envs, on
+    its own thread; it releases the GIL).
 
     :param robot: :class:`~drlth.sim.state.Robot`, the pose in/out.
     :param peds: :class:`~drlth.sim.state.Pedestrians`, in/out.
@@ -61,11 +70,9 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
     :param sensor: ``None``, or render every env's sensors at the end of the step, as
         :func:`~drlth.sim.sensors.rig.observe_batch` would: a
         :class:`~drlth.sim.sensors.rig.SensorArgs` (``SensorRig.kernel_args``).
-    :param n_threads: Numba threads of the caller (``numba.get_num_threads()``): the envs
-        are split into that many chunks of consecutive envs, one per thread.
+    :param lo: the first env of the chunk; ``hi``: one past its last.
     """
-    # the groups' arrays as locals before the parallel loop: its body (compiled into a
-    # gufunc) then sees arrays, as the stage functions take them
+    # the groups' arrays as locals, as the stage functions take them
     pose, v_cmd, w_cmd, hl, hw, rh = robot
     ped_pos, ped_vel, ped_radius, ped_active, blocked = peds[:5]
     goal, home, wander, standing, count, level = peds[5:]
@@ -75,61 +82,25 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
     n_sub, sub_dt, ped_height, goal_seed, goal_reach, walk_mode, cross_factor = params[:7]
     env_seed, veh_height, cyc_height, vp, cp = params[7:]
     discs, boxes, traffic_boxes, traffic_box_vel, collision, min_ped = buf
-    n_env, mp = ped_active.shape
+    mp = ped_active.shape[1]
     mv = v_pos.shape[1]
     ms = static_active.shape[1]
     ped_discs = discs[:, :mp]
     path, cand, src, near, blk, dec = traffic_scratch(
-        n_env, mv, c_pos.shape[1], traffic_boxes.shape[1], mp, vp, cp
+        hi - lo, mv, c_pos.shape[1], traffic_boxes.shape[1], mp, vp, cp
     )
-    # One chunk of consecutive envs per thread: the physics of the chunk's envs, then
-    # their sensors (rendering the envs one after the other keeps the sensor tables in
-    # cache; interleaving physics and sensors per env was 5 % slower on one thread).
-    n_chunks = max(1, min(n_threads, n_env))
-    for c in prange(n_chunks):
-        lo = c * n_env // n_chunks
-        hi = (c + 1) * n_env // n_chunks
-        for e in range(lo, hi):
-            if crowd is not None:
-                _orca_env(e, crowd)
-            for i in range(mp):
-                blocked[e, i] = False
-            for _ in range(n_sub):
-                integrate_env(
-                    e, ped_pos, ped_vel, ped_radius, ped_active, blocked, static_box,
-                    static_active, walkable, ox, oy, res, sub_dt, level,
-                )  # fmt: skip
-                pack_env(
-                    e, ped_pos, ped_radius, ped_active, ped_height,
-                    c_pos, c_radius, c_active, cyc_height,
-                    v_pos, v_yaw, v_length, v_width, v_active, veh_height,
-                    static_box, static_height, static_active, discs, boxes,
-                )  # fmt: skip
-                traffic_boxes[e, 0, 0] = pose[e, 0]
-                traffic_boxes[e, 0, 1] = pose[e, 1]
-                traffic_boxes[e, 0, 2] = pose[e, 2]
-                traffic_boxes[e, 0, 3] = hl
-                traffic_boxes[e, 0, 4] = hw
-                traffic_boxes[e, 0, 5] = rh
-                traffic_box_vel[e, 0, 0] = v_cmd[e] * math.cos(pose[e, 2])
-                traffic_box_vel[e, 0, 1] = v_cmd[e] * math.sin(pose[e, 2])
-                for j in range(ms):
-                    for k in range(6):
-                        traffic_boxes[e, 1 + j, k] = boxes[e, mv + j, k]
-                traffic_env(
-                    e, lanes, env_seed, sub_dt, veh, cyc,
-                    traffic_boxes, traffic_box_vel, ped_discs, ped_vel, vp, cp,
-                    path[e], cand[e], src[e], near[e], blk[e], dec[e],
-                )  # fmt: skip
-                robot_env(
-                    e, pose, v_cmd, w_cmd, sub_dt, hl, hw,
-                    ped_pos, ped_radius, ped_active, c_pos, c_radius, c_active,
-                    v_pos, v_yaw, v_length, v_width, v_active, static_box, static_active,
-                    drivable, ox, oy, res, collision, min_ped,
-                )  # fmt: skip
-            goals_env(
-                e, ped_pos, goal, home, wander, ped_active, standing, blocked, count, goal_seed,
-                walkable, ox, oy, res, goal_reach, level, walk_mode, cross_factor, ped_radius,
+    # The physics of the chunk's envs, then their sensors (rendering the envs one after
+    # the other keeps the sensor tables in cache; interleaving physics and sensors per env
+    # was 5 % slower on one thread).
+    for e in range(lo, hi):
+        if crowd is not None:
+            _orca_env(e, crowd)
+        for i in range(mp):
+            blocked[e, i] = False
+        for _ in range(n_sub):
+            integrate_env(
+                e, ped_pos, ped_vel, ped_radius, ped_active, blocked, static_box,
+                static_active, walkable, ox, oy, res, sub_dt, level,
             )  # fmt: skip
             pack_env(
                 e, ped_pos, ped_radius, ped_active, ped_height,
@@ -137,6 +108,98 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
                 v_pos, v_yaw, v_length, v_width, v_active, veh_height,
                 static_box, static_height, static_active, discs, boxes,
             )  # fmt: skip
-        if sensor is not None:
-            for e in range(lo, hi):
-                observe_env(e, pose, discs, boxes, sensor)
+            traffic_boxes[e, 0, 0] = pose[e, 0]
+            traffic_boxes[e, 0, 1] = pose[e, 1]
+            traffic_boxes[e, 0, 2] = pose[e, 2]
+            traffic_boxes[e, 0, 3] = hl
+            traffic_boxes[e, 0, 4] = hw
+            traffic_boxes[e, 0, 5] = rh
+            traffic_box_vel[e, 0, 0] = v_cmd[e] * math.cos(pose[e, 2])
+            traffic_box_vel[e, 0, 1] = v_cmd[e] * math.sin(pose[e, 2])
+            for j in range(ms):
+                for k in range(6):
+                    traffic_boxes[e, 1 + j, k] = boxes[e, mv + j, k]
+            traffic_env(
+                e, lanes, env_seed, sub_dt, veh, cyc,
+                traffic_boxes, traffic_box_vel, ped_discs, ped_vel, vp, cp,
+                path[e - lo], cand[e - lo], src[e - lo], near[e - lo], blk[e - lo],
+                dec[e - lo],
+            )  # fmt: skip
+            robot_env(
+                e, pose, v_cmd, w_cmd, sub_dt, hl, hw,
+                ped_pos, ped_radius, ped_active, c_pos, c_radius, c_active,
+                v_pos, v_yaw, v_length, v_width, v_active, static_box, static_active,
+                drivable, ox, oy, res, collision, min_ped,
+            )  # fmt: skip
+        goals_env(
+            e, ped_pos, goal, home, wander, ped_active, standing, blocked, count, goal_seed,
+            walkable, ox, oy, res, goal_reach, level, walk_mode, cross_factor, ped_radius,
+        )  # fmt: skip
+        pack_env(
+            e, ped_pos, ped_radius, ped_active, ped_height,
+            c_pos, c_radius, c_active, cyc_height,
+            v_pos, v_yaw, v_length, v_width, v_active, veh_height,
+            static_box, static_height, static_active, discs, boxes,
+        )  # fmt: skip
+    if sensor is not None:
+        for e in range(lo, hi):
+            observe_env(e, pose, discs, boxes, sensor)
+
+
+class _Pool:
+    """The process's worker threads of :func:`run_chunks`, made on first use and again
+    after a fork (a forked child has none of its parent's threads)."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._pool: ThreadPoolExecutor | None = None
+        self._size = 0
+        self._pid = 0
+
+    def get(self, n: int) -> ThreadPoolExecutor:
+        with self._lock:
+            if self._pool is None or self._size < n or self._pid != os.getpid():
+                old = self._pool if self._pid == os.getpid() else None
+                self._pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="drlth-step")
+                self._size, self._pid = n, os.getpid()
+                if old is not None:
+                    old.shutdown(wait=False)
+            return self._pool
+
+
+_POOL = _Pool()
+
+
+def run_chunks(args: tuple, n_env: int, n_threads: int) -> None:
+    """Run :func:`physics_step` (``args``: its arguments before ``lo``, ``hi``) over
+    ``n_threads`` chunks of consecutive envs (clamped to 1..``n_env``): the first on the
+    calling thread, each other on a worker thread. The kernel releases the GIL, so the
+    chunks run side by side; every chunk has finished when this returns, and the first
+    exception raised by any chunk is raised again here.
+
+    One serial kernel called per chunk, rather than a ``prange`` over the chunks, because
+    Numba's parallel loop compiles the whole step twice more (its gufunc and the caller
+    each link and generate code for every callee): on an empty cache the parallel
+    ``physics_step`` took 30.7 s of its own compile against 5.7 s for this one
+    (docs/ARCHITECTURE.md).
+    """
+    n = max(1, min(int(n_threads), n_env))
+    if n == 1:
+        physics_step(*args, 0, n_env)
+        return
+    pool = _POOL.get(n - 1)
+    futures = [
+        pool.submit(physics_step, *args, c * n_env // n, (c + 1) * n_env // n) for c in range(1, n)
+    ]
+    error: BaseException | None = None
+    try:
+        physics_step(*args, 0, n_env // n)
+    except BaseException as ex:  # wait for the other chunks before raising
+        error = ex
+    for f in futures:
+        try:
+            f.result()
+        except BaseException as ex:
+            error = error or ex
+    if error is not None:
+        raise error

@@ -6,8 +6,8 @@ physics sub-steps (<= 0.05 s): robot unicycle, pedestrian integration against
 static geometry, vehicles and cyclists (IDM + kinematic bicycle), and the
 robot's collision check at every sub-step. Sensors render on request, or at
 the end of the step (``step(..., sense_into=...)``). All of a step's per-env work
-runs in one parallel region over chunks of environments
-(:func:`drlth.sim.physics.physics_step`); what stays in Python is the
+runs in one kernel call per chunk of consecutive environments, the chunks side by
+side on threads (:func:`drlth.sim.physics.run_chunks`); what stays in Python is the
 bookkeeping on [E] arrays and the episode resets.
 
 Every environment owns its ``numpy.random.Generator`` (episode layout) and a
@@ -39,7 +39,7 @@ from drlth.sim.kernels import (
     preferred_velocities,
     route_progress,
 )
-from drlth.sim.physics import physics_step
+from drlth.sim.physics import run_chunks
 from drlth.sim.scenario import (
     DENSITY_SEGMENT_LENGTH_M,
     DENSITY_SEGMENT_WIDTH_M,
@@ -469,7 +469,7 @@ class World:
     def _crowd(self) -> OrcaStep | None:
         """This step's crowd velocities: set here by the crowd model (returns ``None``) or,
         for ORCA, the arguments (an :class:`~drlth.sim.crowd.orca.OrcaStep`) with which
-        :func:`~drlth.sim.physics.physics_step` computes them in its parallel region (the
+        :func:`~drlth.sim.physics.physics_step` computes them per env, inside the step (the
         same velocities as ``orca_velocities``)."""
         tr = self.traffic
         Mv = tr.veh_pos.shape[1]
@@ -575,7 +575,7 @@ class World:
 
         ``action`` must already be inside the bounds (the env clips and reports).
         ``sense_into``: optional (fpv, bev, ranges) buffers as for :meth:`sense`, filled
-        with the sensors at the end of the step in the same parallel region (the same
+        with the sensors at the end of the step in the same kernel calls (the same
         output as calling :meth:`sense` after the step).
         """
         cfg = self.config
@@ -599,10 +599,9 @@ class World:
         sensor = None
         if sense_into is not None:
             sensor = self.sensors.kernel_args(self.weather, self.seed, self.steps, sense_into)
-        physics_step(
-            *self._physics_groups(v_cmd, w_cmd, collision, min_ped),
-            crowd,
-            sensor,
+        run_chunks(
+            (*self._physics_groups(v_cmd, w_cmd, collision, min_ped), crowd, sensor),
+            E,
             numba.get_num_threads(),
         )
         d_target = np.empty(E)

@@ -779,9 +779,9 @@ def orca_env(e, c):
 
 @njit(cache=True)
 def _orca_kernel(c):
-    # environments are independent. A serial loop: the world steps ORCA inside its own
-    # parallel region (drlth.sim.physics), this batched form serves direct calls and tests,
-    # and a second parallel kernel would only add its compile time.
+    # environments are independent. A serial loop: the world steps ORCA per env inside its
+    # step kernel (drlth.sim.physics), this batched form serves direct calls and tests, and
+    # a parallel kernel would only add its compile time.
     for e in range(c.pos.shape[0]):
         orca_env(e, c)
 

@@ -15,7 +15,7 @@ import pytest
 from drlth.envs import make_vec
 from drlth.sim.crowd.orca import orca_velocities
 from drlth.sim.kernels import goals_env, integrate_env, robot_env
-from drlth.sim.physics import physics_step
+from drlth.sim.physics import run_chunks
 from drlth.sim.traffic.state import step_traffic
 
 STATE = (
@@ -88,7 +88,7 @@ def _fused_step(w, v_cmd, w_cmd, n_threads):
     sensor = w.sensors.kernel_args(w.weather, w.seed, w.steps, out)
     crowd = w._crowd()
     assert crowd is not None  # ORCA: computed inside the fused region
-    physics_step(*w._physics_groups(v_cmd, w_cmd, collision, min_ped), crowd, sensor, n_threads)
+    run_chunks((*w._physics_groups(v_cmd, w_cmd, collision, min_ped), crowd, sensor), E, n_threads)
     return collision, min_ped, out
 
 
@@ -153,3 +153,84 @@ def test_world_step_senses_like_a_separate_sense_call():
         wb.sense(*sep)
         for x, y in zip(fused, sep):
             np.testing.assert_array_equal(x, y)
+
+
+class _Recorder:
+    """Stands in for the kernel: records each chunk's (lo, hi) and thread, and raises
+    for the chunk that starts at ``fail``."""
+
+    def __init__(self, fail=None, delay=0.0):
+        import threading
+
+        self.calls, self.fail, self.delay, self.lock = [], fail, delay, threading.Lock()
+
+    def __call__(self, *args):
+        import threading
+        import time
+
+        lo, hi = args[-2:]
+        time.sleep(self.delay)
+        with self.lock:
+            self.calls.append((lo, hi, threading.get_ident()))
+        if lo == self.fail:
+            raise ZeroDivisionError(f"chunk {lo}")
+
+
+@pytest.mark.parametrize("n_env, n_threads", [(7, 1), (7, 2), (7, 3), (2, 8), (64, 4)])
+def test_run_chunks_covers_every_env_once_on_several_threads(monkeypatch, n_env, n_threads):
+    import threading
+
+    from drlth.sim import physics
+
+    rec = _Recorder(delay=0.01)
+    monkeypatch.setattr(physics, "physics_step", rec)
+    run_chunks(("a", "b"), n_env, n_threads)
+    n = min(n_threads, n_env)
+    spans = sorted((lo, hi) for lo, hi, _ in rec.calls)
+    assert len(spans) == n
+    assert spans[0][0] == 0 and spans[-1][1] == n_env
+    assert all(a[1] == b[0] for a, b in zip(spans, spans[1:]))  # no gap, no overlap
+    threads = {t for _, _, t in rec.calls}
+    assert len(threads) == n and threading.get_ident() in threads
+
+
+def test_run_chunks_raises_a_chunks_error_after_every_chunk_finished(monkeypatch):
+    from drlth.sim import physics
+
+    rec = _Recorder(fail=3, delay=0.05)  # the second of three chunks of 9 envs
+    monkeypatch.setattr(physics, "physics_step", rec)
+    with pytest.raises(ZeroDivisionError, match="chunk 3"):
+        run_chunks((), 9, 3)
+    assert sorted(lo for lo, _, _ in rec.calls) == [0, 3, 6]
+
+
+def _child(q):
+
+    from drlth.sim import physics
+
+    rec = _Recorder()
+    physics.physics_step = rec
+    physics.run_chunks((), 6, 2)
+    q.put(sorted((int(lo), int(hi)) for lo, hi, _ in rec.calls))
+
+
+def test_run_chunks_works_in_a_forked_child_of_a_process_that_used_it(monkeypatch):
+    """A forked child inherits the parent's pool object but none of its threads: the
+    pool is made again there (a stale one would hang the child's first step)."""
+    import multiprocessing as mp
+
+    from drlth.sim import physics
+
+    monkeypatch.setattr(physics, "physics_step", _Recorder())
+    run_chunks((), 6, 2)  # the parent's pool exists
+    ctx = mp.get_context("fork")
+    q = ctx.Queue()
+    p = ctx.Process(target=_child, args=(q,))
+    p.start()
+    p.join(30)
+    alive = p.is_alive()
+    if alive:
+        p.kill()
+    assert not alive, "the forked child hung in run_chunks"
+    assert p.exitcode == 0
+    assert q.get(timeout=5)[:2] == [(0, 3), (3, 6)]
