@@ -24,7 +24,7 @@ import traceback
 import numpy as np
 
 import drlth.envs as de
-import drlth.sim.world as world_mod
+import drlth.sim.physics as physics_mod
 
 
 def main() -> None:
@@ -89,7 +89,7 @@ def main() -> None:
             vec.step(a)
         except Exception as exc:
             print(f"raised at vector step {n}: {type(exc).__name__}: {exc}", flush=True)
-            world_mod.physics_step = world_mod.physics_step.py_func
+            physics_mod.physics_step = physics_mod.physics_step.py_func  # run_chunks reads it
             try:
                 snap.step(a.copy())
                 print("the pure-Python replay of the fused step did not raise")
