@@ -33,7 +33,7 @@ from numba import njit
 from drlth.sim.crowd.orca import orca_env
 from drlth.sim.kernels import goals_env, integrate_env, pack_env, robot_env
 from drlth.sim.sensors.rig import observe_env
-from drlth.sim.traffic.kernels import traffic_env, traffic_scratch
+from drlth.sim.traffic.kernels import Obstacles, TrafficScratch, traffic_env, traffic_scratch
 
 
 @njit(cache=True)
@@ -92,7 +92,10 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
     # The physics of the chunk's envs, then their sensors (rendering the envs one after
     # the other keeps the sensor tables in cache; interleaving physics and sensors per env
     # was 5 % slower on one thread).
+    obst = Obstacles(traffic_boxes, traffic_box_vel, ped_discs, ped_vel)
     for e in range(lo, hi):
+        k = e - lo
+        scr = TrafficScratch(path[k], cand[k], src[k], near[k], blk[k], dec[k])
         if crowd is not None:
             _orca_env(e, crowd)
         for i in range(mp):
@@ -119,12 +122,7 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
             for j in range(ms):
                 for k in range(6):
                     traffic_boxes[e, 1 + j, k] = boxes[e, mv + j, k]
-            traffic_env(
-                e, lanes, env_seed, sub_dt, veh, cyc,
-                traffic_boxes, traffic_box_vel, ped_discs, ped_vel, vp, cp,
-                path[e - lo], cand[e - lo], src[e - lo], near[e - lo], blk[e - lo],
-                dec[e - lo],
-            )  # fmt: skip
+            traffic_env(e, lanes, env_seed, sub_dt, veh, cyc, obst, vp, cp, scr)
             robot_env(
                 e, pose, v_cmd, w_cmd, sub_dt, hl, hw,
                 ped_pos, ped_radius, ped_active, c_pos, c_radius, c_active,

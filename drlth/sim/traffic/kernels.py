@@ -31,6 +31,7 @@ Decisions of a sub-step are taken for all agents from the state at its start
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -163,48 +164,26 @@ def _box_extent(oc, os_, hl, hw, tc, ts):
 
 
 @njit(cache=True)
-def _collect(
-    e,
-    ego_cls,
-    ego_idx,
-    reach,
-    lat_keep,
-    alongside,
-    px,
-    py,
-    pd,
-    n,
-    veh_pos,
-    veh_yaw,
-    veh_speed,
-    veh_length,
-    veh_width,
-    veh_active,
-    cyc_pos,
-    cyc_yaw,
-    cyc_speed,
-    cyc_radius,
-    cyc_active,
-    boxes,
-    box_vel,
-    discs,
-    disc_vel,
-    c_along,
-    c_lat,
-    c_et,
-    c_en,
-    c_v,
-    c_src,
-    near,
-):
-    """Fill candidate buffers with every obstacle ahead on the path whose |lat| - extent < lat_keep.
+def _collect(e, ego_cls, ego_idx, reach, lat_keep, alongside, n, veh, cyc, obst, scr):
+    """Fill the candidate rows of ``scr.cand`` with every obstacle ahead on the path (the
+    first ``n`` samples of ``scr.path``) whose |lat| - extent < lat_keep.
 
     Returns the number of candidates. ``reach``: pre-filter margin [m] around the
-    bounding box of the path samples. ``c_src`` gets the vehicle index of a
-    vehicle candidate, -1 for any other. ``near``: int64 [>= max(Mv, Mc, Mb, Md)] scratch.
+    bounding box of the path samples. ``scr.src`` gets the vehicle index of a
+    vehicle candidate, -1 for any other; ``scr.near`` is scratch.
     "Ahead" means a centre ahead of the ego's (along > 0); with ``alongside`` an
     obstacle whose far end is still ahead (along + extent > 0) counts too.
+    ``veh`` / ``cyc``: the traffic groups; ``obst``: :class:`Obstacles`.
     """
+    px, py, pd = scr.path[0], scr.path[1], scr.path[2]
+    cand = scr.cand
+    c_along, c_lat, c_et, c_en, c_v = cand[0], cand[1], cand[2], cand[3], cand[4]
+    c_src, near = scr.src, scr.near
+    veh_pos, veh_yaw, veh_speed = veh.pos, veh.yaw, veh.speed
+    veh_length, veh_width, veh_active = veh.length, veh.width, veh.active
+    cyc_pos, cyc_yaw, cyc_speed = cyc.pos, cyc.yaw, cyc.speed
+    cyc_radius, cyc_active = cyc.radius, cyc.active
+    boxes, box_vel, discs, disc_vel = obst
     m = 0
     x_lo = px[0]
     x_hi = px[0]
@@ -353,47 +332,69 @@ def traffic_scratch(n_env, mv, mc, mb, md, vp, cp):
     return path_all, cand_all, src_all, near_all, blk_all, dec_all
 
 
+class Obstacles(NamedTuple):
+    """What the traffic avoids besides its own vehicles and cyclists, in one env batch."""
+
+    boxes: np.ndarray  #: float32 [E, Mb, 6] cx, cy, yaw, hl, hw, h (hl 0: unused)
+    box_vel: np.ndarray  #: float32 [E, Mb, 2] world velocities of the boxes [m/s]
+    discs: np.ndarray  #: float32 [E, Md, 4] x, y, r, h (r 0: unused)
+    disc_vel: np.ndarray  #: float32 [E, Md, 2] world velocities of the discs [m/s]
+
+
+class TrafficScratch(NamedTuple):
+    """One env's scratch of :func:`traffic_env` (a row of each :func:`traffic_scratch`
+    array)."""
+
+    path: np.ndarray  #: float64 [3, K] x, y and distance along of the sampled path
+    cand: np.ndarray  #: float64 [5, N] along, lat, extents along / across, speed
+    src: np.ndarray  #: int64 [N] vehicle index of a candidate, -1 for others
+    near: np.ndarray  #: int64 [max(Mv, Mc, Mb, Md)] obstacles inside the path's box
+    blk: np.ndarray  #: float64 [3, Mv, Mv] vehicle-vehicle along / gap / speed, NaN: none
+    dec: np.ndarray  #: float64 [6, max(Mv, Mc)] decisions: vehicles' acceleration,
+    #: steering, smallest gap; cyclists' acceleration, new offset, smallest gap
+
+
 @njit(cache=True)
-def traffic_env(
-    e, lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel, vp, cp,
-    path, cand, src, near, blk, dec,
-):  # fmt: skip
-    """Environment ``e``'s part of :func:`traffic_step` (arguments as there), with its row
-    of :func:`traffic_scratch`. Environments are independent: callers run them in parallel."""
+def traffic_env(e, lanes, env_seed, dt, veh, cyc, obst, vp, cp, scr):
+    """Environment ``e``'s part of :func:`traffic_step` (arguments as there; ``obst``:
+    :class:`Obstacles`), with its :class:`TrafficScratch`. Environments are independent.
+
+    The phases, each a function inlined here: every vehicle's decision (pure pursuit, IDM
+    behind the obstacles in its corridor), vehicles yielding to each other, every
+    cyclist's decision (side-step, IDM), then the vehicles' and the cyclists' motion.
+    Decisions all read the state before any motion."""
+    scr.dec[:] = 0.0
+    seed = env_seed[e]
+    _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr)
+    _vehicles_yield(e, veh, vp, scr)
+    _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr)
+    _move_vehicles(e, lanes, seed, dt, veh, vp, scr)
+    _move_cyclists(e, lanes, seed, dt, cyc, obst.boxes, cp, scr)
+
+
+@njit(cache=True, inline="always")
+def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
+    # steering and acceleration of each vehicle; vehicle obstacles into scr.blk
     lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length, succ_offsets, succ = lanes
     veh_lane, veh_s, veh_nchg, veh_pos, veh_yaw = veh[:5]
     veh_speed, veh_length, veh_width, veh_vdes, veh_active = veh[5:]
-    cyc_lane, cyc_s, cyc_nchg, cyc_d, cyc_pos = cyc[:5]
-    cyc_yaw, cyc_speed, cyc_vdes, cyc_radius, cyc_active = cyc[5:]
     mv = veh_pos.shape[1]
-    mc = cyc_pos.shape[1]
     kv = int(vp[V_LOOKAHEAD] / vp[V_SAMPLE_STEP]) + 2
-    kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
     a_v = vp[V_ACCEL]
     b_v = vp[V_DECEL]
-    a_c = cp[C_ACCEL]
-    b_c = cp[C_DECEL]
-    dec[:] = 0.0
-    px = path[0]
-    py = path[1]
-    pd = path[2]
-    c_along = cand[0]
-    c_lat = cand[1]
-    c_et = cand[2]
-    c_en = cand[3]
-    c_v = cand[4]
-    c_src = src
-    blk_along = blk[0]
-    blk_gap = blk[1]
-    blk_v = blk[2]
-    acc_v = dec[0]
-    steer_v = dec[1]
-    gmin_v = dec[2]
-    acc_c = dec[3]
-    dnew_c = dec[4]
-    gmin_c = dec[5]
-    seed = env_seed[e]
-    # ---- decisions, vehicles ----
+    px = scr.path[0]
+    py = scr.path[1]
+    pd = scr.path[2]
+    c_along = scr.cand[0]
+    c_et = scr.cand[2]
+    c_v = scr.cand[4]
+    c_src = scr.src
+    blk_along = scr.blk[0]
+    blk_gap = scr.blk[1]
+    blk_v = scr.blk[2]
+    acc_v = scr.dec[0]
+    steer_v = scr.dec[1]
+    gmin_v = scr.dec[2]
     for i in range(mv):
         if not veh_active[e, i]:
             continue
@@ -458,32 +459,11 @@ def traffic_env(
             hw + vp[V_CORRIDOR_MARGIN] + 3.5,
             hw + vp[V_CORRIDOR_MARGIN],
             _AHEAD,
-            px,
-            py,
-            pd,
             n,
-            veh_pos,
-            veh_yaw,
-            veh_speed,
-            veh_length,
-            veh_width,
-            veh_active,
-            cyc_pos,
-            cyc_yaw,
-            cyc_speed,
-            cyc_radius,
-            cyc_active,
-            boxes,
-            box_vel,
-            discs,
-            disc_vel,
-            c_along,
-            c_lat,
-            c_et,
-            c_en,
-            c_v,
-            c_src,
-            near,
+            veh,
+            cyc,
+            obst,
+            scr,
         )
         v0 = veh_vdes[e, i]
         acc = idm_accel(v, v0, math.inf, 0.0, a_v, b_v, 0.0, 0.0, vp[V_DELTA])
@@ -510,6 +490,19 @@ def traffic_env(
             gmin = min(gmin, g)
         acc_v[i] = acc
         gmin_v[i] = gmin
+
+
+@njit(cache=True, inline="always")
+def _vehicles_yield(e, veh, vp, scr):
+    veh_speed, veh_vdes, veh_active = veh.speed, veh.vdes, veh.active
+    mv = veh.pos.shape[1]
+    a_v = vp[V_ACCEL]
+    b_v = vp[V_DECEL]
+    blk_along = scr.blk[0]
+    blk_gap = scr.blk[1]
+    blk_v = scr.blk[2]
+    acc_v = scr.dec[0]
+    gmin_v = scr.dec[2]
     # vehicles behind vehicles. Two that block each other (a merge, a crossing)
     # would wait forever: the one that sees the other nearer along its path
     # (it is ahead) ignores it, the other yields (ties: lower index goes).
@@ -543,7 +536,29 @@ def traffic_env(
             )
             gmin_v[i] = min(gmin_v[i], blk_gap[i, j])
         acc_v[i] = max(acc, -vp[V_MAX_BRAKE])
-    # ---- decisions, cyclists ----
+
+
+@njit(cache=True, inline="always")
+def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
+    # lateral offset and acceleration of each cyclist
+    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length, succ_offsets, succ = lanes
+    cyc_lane, cyc_s, cyc_nchg, cyc_d, cyc_pos = cyc[:5]
+    cyc_yaw, cyc_speed, cyc_vdes, cyc_radius, cyc_active = cyc[5:]
+    mc = cyc_pos.shape[1]
+    kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
+    a_c = cp[C_ACCEL]
+    b_c = cp[C_DECEL]
+    px = scr.path[0]
+    py = scr.path[1]
+    pd = scr.path[2]
+    c_along = scr.cand[0]
+    c_lat = scr.cand[1]
+    c_et = scr.cand[2]
+    c_en = scr.cand[3]
+    c_v = scr.cand[4]
+    acc_c = scr.dec[3]
+    dnew_c = scr.dec[4]
+    gmin_c = scr.dec[5]
     for i in range(mc):
         if not cyc_active[e, i]:
             continue
@@ -585,32 +600,11 @@ def traffic_env(
             0.5 * w + r + margin + 3.5,
             0.5 * w + r + margin,
             _ALONGSIDE,
-            px,
-            py,
-            pd,
             n,
-            veh_pos,
-            veh_yaw,
-            veh_speed,
-            veh_length,
-            veh_width,
-            veh_active,
-            cyc_pos,
-            cyc_yaw,
-            cyc_speed,
-            cyc_radius,
-            cyc_active,
-            boxes,
-            box_vel,
-            discs,
-            disc_vel,
-            c_along,
-            c_lat,
-            c_et,
-            c_en,
-            c_v,
-            c_src,
-            near,
+            veh,
+            cyc,
+            obst,
+            scr,
         )
         # side-step: the nearest slow obstacle blocking the riding line
         v0 = cyc_vdes[e, i]
@@ -668,7 +662,18 @@ def traffic_env(
         acc_c[i] = max(acc, -cp[C_MAX_BRAKE])
         dnew_c[i] = d1
         gmin_c[i] = gmin
-    # ---- motion, vehicles ----
+
+
+@njit(cache=True, inline="always")
+def _move_vehicles(e, lanes, seed, dt, veh, vp, scr):
+    # the decided motion along the lanes (kinematic bicycle)
+    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length, succ_offsets, succ = lanes
+    veh_lane, veh_s, veh_nchg, veh_pos, veh_yaw = veh[:5]
+    veh_speed, veh_length, veh_width, veh_vdes, veh_active = veh[5:]
+    mv = veh_pos.shape[1]
+    acc_v = scr.dec[0]
+    steer_v = scr.dec[1]
+    gmin_v = scr.dec[2]
     for i in range(mv):
         if not veh_active[e, i]:
             continue
@@ -701,7 +706,18 @@ def traffic_env(
         veh_lane[e, i] = lane
         veh_s[e, i] = max(s1, 0.0)
         veh_nchg[e, i] = cnt
-    # ---- motion, cyclists ----
+
+
+@njit(cache=True, inline="always")
+def _move_cyclists(e, lanes, seed, dt, cyc, boxes, cp, scr):
+    # the decided motion along the lanes, refused into a box
+    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length, succ_offsets, succ = lanes
+    cyc_lane, cyc_s, cyc_nchg, cyc_d, cyc_pos = cyc[:5]
+    cyc_yaw, cyc_speed, cyc_vdes, cyc_radius, cyc_active = cyc[5:]
+    mc = cyc_pos.shape[1]
+    acc_c = scr.dec[3]
+    dnew_c = scr.dec[4]
+    gmin_c = scr.dec[5]
     for i in range(mc):
         if not cyc_active[e, i]:
             continue
@@ -783,8 +799,9 @@ def traffic_step(lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel,
     )
     # a serial loop: the world steps the traffic inside its own parallel region
     # (drlth.sim.physics); this batched form serves direct calls and tests
+    obst = Obstacles(boxes, box_vel, discs, disc_vel)
     for e in range(n_env):
-        traffic_env(
-            e, lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel, vp, cp,
-            path_all[e], cand_all[e], src_all[e], near_all[e], blk_all[e], dec_all[e],
-        )  # fmt: skip
+        scr = TrafficScratch(
+            path_all[e], cand_all[e], src_all[e], near_all[e], blk_all[e], dec_all[e]
+        )
+        traffic_env(e, lanes, env_seed, dt, veh, cyc, obst, vp, cp, scr)
