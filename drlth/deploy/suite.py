@@ -88,8 +88,9 @@ def build_scenes(cfg: SuiteConfig):
         speed, side).
     """
     from drlth.sim.crowd import build_obstacles
+    from drlth.sim.layout import _copy_obstacle_row
     from drlth.sim.scenario import ScenarioConfig
-    from drlth.sim.world import World, WorldConfig, _copy_obstacle_row
+    from drlth.sim.world import World, WorldConfig
 
     sc = ScenarioConfig(
         town=cfg.town, pedestrians=1, cyclists=0, vehicles=0, parked_cars=0, barriers=1,

@@ -8,7 +8,8 @@ robot's collision check at every sub-step. Sensors render on request, or at
 the end of the step (``step(..., sense_into=...)``). All of a step's per-env work
 runs in one kernel call per chunk of consecutive environments, the chunks side by
 side on threads (:func:`drlth.sim.physics.run_chunks`); what stays in Python is the
-bookkeeping on [E] arrays and the episode resets.
+bookkeeping on [E] arrays and the episode resets (the layout of a new episode:
+:class:`~drlth.sim.layout.EpisodeLayout`, a base of :class:`World`).
 
 Every environment owns its ``numpy.random.Generator`` (episode layout) and a
 64-bit seed per episode for the counter-based draws inside kernels, so an
@@ -23,48 +24,24 @@ from dataclasses import dataclass, field
 
 import numba
 import numpy as np
-from numba import njit
 
-from drlth.errors import ConfigError, SpawnError
+from drlth.errors import ConfigError
 from drlth.maps import load_town
 from drlth.maps.town import Surface
 from drlth.sim import kernel_cache
 from drlth.sim.crowd import build_obstacles, get_crowd_model
-from drlth.sim.crowd.orca import OrcaStep, orca_velocities
+from drlth.sim.crowd.orca import CrowdInputs, OrcaStep, orca_velocities
 from drlth.sim.geometry import COLLISION_CLASSES
-from drlth.sim.kernels import (
-    disc_free,
-    goals_env,
-    pack_primitives,
-    preferred_velocities,
-    route_progress,
-)
+from drlth.sim.kernels import goals_env, pack_primitives, preferred_velocities, route_progress
+from drlth.sim.layout import WEATHERS, EpisodeLayout
 from drlth.sim.physics import run_chunks
-from drlth.sim.scenario import (
-    DENSITY_SEGMENT_LENGTH_M,
-    DENSITY_SEGMENT_WIDTH_M,
-    Route,
-    ScenarioConfig,
-    sample_route,
-)
+from drlth.sim.scenario import Route, ScenarioConfig
 from drlth.sim.sensors import SensorConfig, SensorRig
-from drlth.sim.sensors.config import Weather
 from drlth.sim.state import Pedestrians, Robot, Scene, StepBuffers, StepParams
 from drlth.sim.traffic.lanes import LaneGraph
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
-from drlth.sim.traffic.spawn import spawn_cyclists, spawn_vehicles, write_env
 from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, TrafficState
-from drlth.sim.traffic.static import place_static_obstacles
-from drlth.sim.walkers import (
-    CROWD_MODES,
-    PERM_ROAD,
-    PERM_SIDEWALK,
-    WALK_SHOULDER,
-    WALK_SIDEWALK,
-    walk_levels,
-)
-
-WEATHERS = tuple(w.name.lower() for w in Weather)
+from drlth.sim.walkers import CROWD_MODES, PERM_ROAD, walk_levels
 
 _WALK_LEVELS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -194,8 +171,10 @@ class StepOutcome:
     u: np.ndarray  # [m/s^2] linear acceleration
 
 
-class World:
-    """E environments of one scenario on one town.
+class World(EpisodeLayout):
+    """E environments of one scenario on one town: their state, the step and the queries;
+    episode resets (:meth:`~drlth.sim.layout.EpisodeLayout.reset_env`) are inherited from
+    :class:`~drlth.sim.layout.EpisodeLayout`.
 
     :param scenario: what each episode holds.
     :param num_envs: E.
@@ -294,165 +273,6 @@ class World:
         self._vehicle_params = VehicleParams().as_array()
         self._cyclist_params = CyclistParams().as_array()
 
-    # ------------------------------------------------------------------ reset
-
-    def reset_env(self, e: int, rng: np.random.Generator) -> None:
-        """Lay out a new episode in environment ``e`` from ``rng``.
-
-        :raises SpawnError: when the scenario cannot be placed (bounded attempts).
-        """
-        cfg, sc = self.config, self.scenario
-        self.seed[e] = np.uint64(rng.integers(0, 2**63 - 1))
-        length = sc.route_length_m * (1.0 + sc.route_spread * float(rng.uniform(-1.0, 1.0)))
-        route = sample_route(self.town, rng, length, sc.subgoal_spacing_m, cfg.max_spawn_attempts)
-        self.routes[e] = route
-        start = route.points[0]
-        self.robot_pose[e] = (start[0], start[1], route.yaw[0])
-        self.robot_v[e] = 0.0
-        self.robot_w[e] = 0.0
-        G = len(route.subgoals)
-        if G > self.subgoals.shape[1]:
-            grown = np.zeros((self.num_envs, G, 2), np.float64)
-            grown[:, : self.subgoals.shape[1]] = self.subgoals
-            self.subgoals = grown
-        self.subgoals[e, :G] = route.subgoals
-        self.n_subgoals[e] = G
-        self.subgoal_index[e] = 0
-        self.steps[e] = 0
-        self.time[e] = 0.0
-        self.time_limit[e] = route.length / cfg.time_limit_speed + cfg.time_limit_slack_s
-        if cfg.weather == "random":
-            self.weather[e] = int(rng.integers(len(WEATHERS)))
-        else:
-            self.weather[e] = WEATHERS.index(cfg.weather)
-        keep = [(start[0], start[1], cfg.spawn_clearance_m), (*route.points[-1], 3.0)]
-        self._place_static(e, rng, route, keep)
-        self._place_traffic(e, rng, keep)
-        self._place_pedestrians(e, rng, route)
-
-    def _place_static(self, e, rng, route: Route, keep) -> None:
-        sc = self.scenario
-        self.static_active[e] = False
-        n = sc.parked_cars + sc.barriers
-        if n:
-            boxes, heights = place_static_obstacles(
-                self.town,
-                rng,
-                sc.parked_cars,
-                sc.barriers,
-                keep_clear=_discs(keep, route.points[::2], 1.2),
-            )
-            self.static_box[e, :n] = boxes
-            self.static_height[e, :n] = heights
-            self.static_active[e, :n] = True
-        # the crowd model's obstacle polygons for this env only
-        sub = self.static_box[e : e + 1].copy()
-        sub[0, ~self.static_active[e]] = 0.0
-        single = build_obstacles(sub[:, self.static_active[e]], num_envs=1)
-        if single.capacity > self.obstacles.capacity:
-            boxes = self.static_box.copy()
-            boxes[~self.static_active] = 0.0
-            rows = [
-                build_obstacles(boxes[i : i + 1][:, self.static_active[i]], num_envs=1)
-                for i in range(self.num_envs)
-            ]
-            cap = max(r.capacity for r in rows) * 2
-            self.obstacles = _stack_obstacles(rows, cap)
-        else:
-            _copy_obstacle_row(self.obstacles, e, single)
-
-    def _place_traffic(self, e, rng, keep) -> None:
-        sc, cfg = self.scenario, self.config
-        veh = cyc = None
-        act = self.static_active[e]
-        sb = self.static_box[e, act]
-        # (x, y, r) rows of the statics: float32 hypot, as the scalar np.hypot of a row gave
-        keep = _discs(keep, sb[:, :2], np.hypot(sb[:, 3], sb[:, 4]).astype(np.float64) + 0.5)
-        if sc.vehicles:
-            veh = spawn_vehicles(
-                self.graph, rng, sc.vehicles, keep_clear=keep, max_attempts=cfg.max_spawn_attempts
-            )
-        if sc.cyclists:
-            kc = keep if veh is None else _discs(keep, veh.pos, 3.0)
-            cyc = spawn_cyclists(
-                self.graph, rng, sc.cyclists, keep_clear=kc, max_attempts=cfg.max_spawn_attempts
-            )
-        write_env(self.traffic, e, int(rng.integers(0, 2**63 - 1)), veh, cyc, initial_speed=0.5)
-        # static obstacles must not overlap moving traffic at spawn: drop such statics
-        if veh is not None and self.static_active[e].any():
-            js = np.flatnonzero(self.static_active[e])
-            b = self.static_box[e, js]  # [J, 5] float32, vehicles [Mv, 2] float32
-            d = np.hypot(veh.pos[None, :, 0] - b[:, None, 0], veh.pos[None, :, 1] - b[:, None, 1])
-            hit = np.any(d < (b[:, 3] + 3.0)[:, None], axis=1)
-            self.static_active[e, js[hit]] = False
-
-    def _place_pedestrians(self, e, rng, route: Route) -> None:
-        sc, cfg = self.scenario, self.config
-        M = sc.pedestrians
-        self.ped_active[e] = False
-        self.ped_vel[e] = 0.0
-        if M == 0:
-            return
-        # a draw is (k, a, bx, by): the spot pts[k] + a * (bx, by), (bx, by) the route normal
-        # at k or a unit vector; _ped_spot_free does the arithmetic and the checks
-        s0, s1 = (float(v) for v in route.points[0])
-        pts = np.ascontiguousarray(route.points, np.float64)
-        normals = np.ascontiguousarray(np.stack([-np.sin(route.yaw), np.cos(route.yaw)], axis=1))
-        n_pts = len(pts)
-        n_route = int(round(sc.ped_on_route_fraction * M))
-        placed = np.zeros((M, 3), np.float64)  # x, y, r of the pedestrians placed so far
-        statics = np.ascontiguousarray(self.static_box[e, self.static_active[e]])
-        tr = self.traffic
-        veh_pos, veh_active = tr.veh_pos[e], tr.veh_active[e]
-        seg_lo = min(10.0, max(0.0, route.length - DENSITY_SEGMENT_LENGTH_M))
-        density = sc.density is not None
-        if density:
-            half_lane = self.__dict__.get("_half_lane")
-            if half_lane is None:
-                half_lane = self._half_lane = 0.5 * float(np.median(self.town.lane_width))
-        clearance = cfg.spawn_clearance_m
-        walkable, ox, oy, res = self.walkable, self.ox, self.oy, self.res
-        sidewalk = self.walk_mode == CROWD_MODES["sidewalk"] and not density
-        perm_home = WALK_SIDEWALK if sidewalk else PERM_ROAD
-        perm_fallback = WALK_SHOULDER if sidewalk else PERM_ROAD
-        band = sc.ped_route_band_m
-        if band is None:
-            band = 12.0 if sidewalk else 6.0
-        r_lo, r_hi = cfg.ped_radius
-        v_lo, v_hi = cfg.ped_speed
-        standing = np.zeros(M, bool)
-        vpref = np.zeros(M, np.float64)
-        ignore = np.zeros(M, bool)
-        failed = _place_pedestrian_spots(
-            rng, M, n_route, density, seg_lo, half_lane if density else 0.0,
-            pts, normals, s0, s1, clearance, r_lo, r_hi - r_lo, v_lo, v_hi - v_lo,
-            sc.ped_standing_fraction, sc.ped_ignore_robot_fraction, min(n_pts - 1, 12),
-            walkable, ox, oy, res, statics, veh_pos, veh_active, cfg.max_spawn_attempts,
-            placed, standing, vpref, ignore, perm_home, perm_fallback, float(band),
-        )  # fmt: skip
-        if failed >= 0:
-            raise SpawnError(
-                f"could not place pedestrian {failed + 1} of {M} on {sc.town} after "
-                f"{cfg.max_spawn_attempts} attempts: the crowd does not fit the area"
-            )
-        self.ped_pos[e, :M] = placed[:, :2]
-        self.ped_home[e, :M] = placed[:, :2]
-        self.ped_radius[e, :M] = placed[:, 2]
-        self.ped_standing[e, :M] = standing
-        self.ped_vpref[e, :M] = vpref
-        self.ped_ignore_robot[e, :M] = ignore
-        self.ped_wander[e, :M] = (
-            min(sc.ped_wander_radius_m, 4.0) if sc.density is not None else sc.ped_wander_radius_m
-        )
-        self.ped_goal[e, :M] = placed[:, :2]
-        self.ped_active[e, :M] = True
-        self.ped_goal_count[e] = 0
-        self.ped_level[e] = PERM_SIDEWALK if sidewalk else PERM_ROAD
-        # first goals: force a goal draw for everyone
-        self.ped_blocked[e] = True
-        self._update_goals(np.arange(e, e + 1))
-        self.ped_blocked[e] = False
-
     # ------------------------------------------------------------------ step
 
     def _update_goals(self, envs: np.ndarray) -> None:
@@ -499,11 +319,11 @@ class World:
         ea[:, 1 + Mv :] = tr.cyc_active
         max_speed = np.maximum(self.ped_vpref, 0.3).astype(np.float32)
         if self.crowd_velocities is orca_velocities:
-            return OrcaStep.build(
+            inputs = CrowdInputs(
                 self.ped_pos, self.ped_vel, self.ped_pref, self.ped_radius, max_speed,
-                self.ped_active, self.ped_ignore_robot, ep, ev, er, ea,
-                self.obstacles, self.crowd_params, self._orca_out,
+                self.ped_active, self.obstacles, ep, ev, er, ea, self.ped_ignore_robot,
             )  # fmt: skip
+            return OrcaStep.build(inputs, self.crowd_params, self._orca_out)
         self.crowd_velocities(
             self.ped_pos,
             self.ped_vel,
@@ -743,137 +563,3 @@ class World:
     def collision_name(self, code: int) -> str:
         """Name of a collision class code."""
         return COLLISION_CLASSES[int(code)]
-
-
-def _discs(head, xy, r) -> np.ndarray:
-    """float64 [N, 3] keep-clear discs: the (x, y, r) rows ``head`` (a list or an array),
-    then the points ``xy`` [K, 2] with radius ``r`` (a scalar or [K])."""
-    head = np.asarray(head, np.float64).reshape(-1, 3)
-    tail = np.empty((len(xy), 3), np.float64)
-    tail[:, :2] = xy
-    tail[:, 2] = r
-    return np.concatenate([head, tail])
-
-
-@njit(cache=True)
-def _place_pedestrian_spots(
-    rng, M, n_route, density, seg_lo, half_lane, pts, normals, s0, s1, clearance,
-    r_lo, r_span, v_lo, v_span, f_stand, f_ignore, k_lo,
-    walkable, ox, oy, res, statics, veh_pos, veh_active, max_attempts,
-    placed, standing, vpref, ignore, perm, perm_fallback, band,
-):  # fmt: skip
-    """Draw and place the M pedestrians of a new episode from ``rng`` (a NumPy Generator:
-    Numba's draws are NumPy's, from the same state). Per pedestrian: its radius, then
-    spots until one is free (``_ped_spot_free``, on walk levels 1..``perm``; when
-    ``perm_fallback`` differs, ``max_attempts`` more on levels 1..``perm_fallback``, then
-    ``max_attempts`` more anywhere walkable): on the
-    density segment, across the route within ``band`` metres of it (the first
-    ``n_route``) or around a route point; then standing, preferred
-    speed, ignoring the robot. Uniforms are ``low + (high - low) * random()``, which is
-    what ``Generator.uniform`` computes. Returns -1, or the index of the pedestrian that
-    found no spot in ``max_attempts``."""
-    n_pts = pts.shape[0]
-    two_pi = 2 * np.pi
-    for i in range(M):
-        r = r_lo + r_span * rng.random()
-        ok = False
-        n_try = max_attempts if perm_fallback == perm else 3 * max_attempts
-        for _attempt in range(n_try):
-            pm = perm
-            if _attempt >= 2 * max_attempts:
-                pm = 255  # any walkable cell, as the road crowd
-            elif _attempt >= max_attempts:
-                pm = perm_fallback
-            if density:
-                # the sweep's 30 m x 8 m segment, centred on the road centre line
-                k = int(min(n_pts - 1, seg_lo + (0.0 + DENSITY_SEGMENT_LENGTH_M * rng.random())))
-                a = half_lane + (-0.5 + 1.0 * rng.random()) * DENSITY_SEGMENT_WIDTH_M
-                bx = 0.0
-                by = 0.0
-                on_normal = True
-            elif i < n_route:
-                k = rng.integers(k_lo, n_pts)
-                a = -band + (2.0 * band) * rng.random()
-                bx = 0.0
-                by = 0.0
-                on_normal = True
-            else:
-                k = rng.integers(0, n_pts)
-                ang = 0.0 + two_pi * rng.random()
-                bx = math.cos(ang)
-                by = math.sin(ang)
-                a = 3.0 + 17.0 * rng.random()
-                on_normal = False
-            if _ped_spot_free(
-                k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
-                walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active, pm,
-            ):  # fmt: skip
-                ok = True
-                break
-        if not ok:
-            return i
-        st = rng.random() < f_stand
-        standing[i] = st
-        vpref[i] = 0.0 if st else v_lo + v_span * rng.random()
-        ignore[i] = rng.random() < f_ignore
-    return -1
-
-
-@njit(cache=True)
-def _ped_spot_free(
-    k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
-    walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active, perm,
-):  # fmt: skip
-    """Whether pedestrian i of radius r fits at pts[k] + a * (bx, by) (with (bx, by) the
-    route normal at k when ``on_normal``): outside the robot's start clearance and free
-    (:func:`~drlth.sim.kernels.disc_free`). On success the spot goes into ``placed[i]``."""
-    if on_normal:
-        bx = normals[k, 0]
-        by = normals[k, 1]
-    p0 = pts[k, 0] + a * bx
-    p1 = pts[k, 1] + a * by
-    if math.hypot(p0 - s0, p1 - s1) < clearance:
-        return False
-    if not disc_free(
-        p0, p1, r, walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active, perm
-    ):
-        return False
-    placed[i, 0] = p0
-    placed[i, 1] = p1
-    placed[i, 2] = r
-    return True
-
-
-def _copy_obstacle_row(dst, e: int, src) -> None:
-    n = int(src.count[0])
-    for name in ("point", "direction", "next", "prev", "convex", "polygon", "closed"):
-        a = getattr(dst, name)
-        a[e] = 0
-        a[e, :n] = getattr(src, name)[0, :n]
-    for name in ("tree_edge", "tree_left", "tree_right"):
-        a = getattr(dst, name)
-        a[e] = -1
-        a[e, :n] = getattr(src, name)[0, :n]
-    dst.count[e] = n
-
-
-def _stack_obstacles(rows, cap: int):
-    from drlth.sim.crowd.obstacles import ObstacleSet
-
-    E = len(rows)
-    out = ObstacleSet(
-        np.zeros((E, cap, 2), np.float32),
-        np.zeros((E, cap, 2), np.float32),
-        np.zeros((E, cap), np.int32),
-        np.zeros((E, cap), np.int32),
-        np.zeros((E, cap), np.bool_),
-        np.zeros((E, cap), np.int32),
-        np.zeros((E, cap), np.bool_),
-        np.zeros(E, np.int32),
-        np.full((E, cap), -1, np.int32),
-        np.full((E, cap), -1, np.int32),
-        np.full((E, cap), -1, np.int32),
-    )
-    for e, r in enumerate(rows):
-        _copy_obstacle_row(out, e, r)
-    return out

@@ -6,9 +6,11 @@ For every active agent i of every environment, in float32 like RVO2:
    with squared distance below ``neighbor_dist**2`` (sorted by distance), and
    every obstacle edge that faces the agent within
    ``time_horizon_obst * max_speed + radius``, found through RVO2's obstacle
-   k-d tree (see :mod:`drlth.sim.crowd.obstacles`);
+   k-d tree (built by :mod:`drlth.sim.crowd.obstacles`, walked by
+   :mod:`drlth.sim.crowd.orca_obstacles`);
 2. obstacle ORCA lines first (RVO2's cut-off line, legs, convex/foreign-leg
-   rules, already-covered test), then agent lines. With
+   rules, already-covered test: :mod:`drlth.sim.crowd.orca_obstacles`), then agent
+   lines (:func:`_agent_line`). With
    :math:`\\mathbf{p} = \\mathbf{p}_j - \\mathbf{p}_i`,
    :math:`\\mathbf{v} = \\mathbf{v}_i - \\mathbf{v}_j` and horizon :math:`\\tau`,
    :math:`\\mathbf{w} = \\mathbf{v} - \\mathbf{p} / \\tau`; the smallest change
@@ -20,7 +22,7 @@ For every active agent i of every environment, in float32 like RVO2:
 3. the 2-D incremental linear program: the velocity closest to the preferred
    one inside the max-speed disc and left of every line; if infeasible, the
    3-D program that minimises the largest violation of the agent lines while
-   keeping the obstacle lines hard.
+   keeping the obstacle lines hard (:mod:`drlth.sim.crowd.orca_lp`).
 
 Additions for the simulator (they leave RVO2's result unchanged when unused):
 
@@ -46,16 +48,9 @@ import numpy as np
 from numba import njit
 
 from drlth.errors import ConfigError, SensorDataError
-from drlth.sim.crowd.obstacles import RVO_EPSILON, ObstacleSet, empty_obstacles, left_of
-
-_ZERO = np.float32(0.0)
-_HALF = np.float32(0.5)
-_ONE = np.float32(1.0)
-_INF = np.float32(np.inf)
-# flags passed to the LP and line helpers: numpy booleans, not literals (a literal True
-# and False would compile each helper twice)
-_TRUE = np.bool_(True)
-_FALSE = np.bool_(False)
+from drlth.sim.crowd.obstacles import ObstacleSet, empty_obstacles
+from drlth.sim.crowd.orca_lp import _FALSE, _HALF, _ONE, _TRUE, _ZERO, _lp2, _lp3
+from drlth.sim.crowd.orca_obstacles import _obstacle_lines, _obstacle_neighbors
 
 
 @dataclass(frozen=True)
@@ -89,6 +84,25 @@ class OrcaParams:
                 f"OrcaParams.dt={self.dt} must not exceed time_horizon={self.time_horizon} "
                 f"or time_horizon_obst={self.time_horizon_obst}"
             )
+
+
+class CrowdInputs(NamedTuple):
+    """The inputs of a crowd model's step, by name (:func:`prepare_inputs` checks them), in
+    the layouts of :func:`orca_velocities`: E environments, M pedestrians, Mx external
+    agents (index 0: the robot)."""
+
+    pos: np.ndarray  #: float32 [E, M, 2] [m]
+    vel: np.ndarray  #: float32 [E, M, 2] [m/s]
+    pref_vel: np.ndarray  #: float32 [E, M, 2] preferred velocities [m/s]
+    radius: np.ndarray  #: float32 [E, M] [m]
+    max_speed: np.ndarray  #: float32 [E, M] [m/s]
+    active: np.ndarray  #: bool [E, M]
+    obstacles: ObstacleSet  #: E rows
+    ext_pos: np.ndarray  #: float32 [E, Mx, 2] [m]
+    ext_vel: np.ndarray  #: float32 [E, Mx, 2] [m/s]
+    ext_radius: np.ndarray  #: float32 [E, Mx] [m]
+    ext_active: np.ndarray  #: bool [E, Mx]
+    ped_ignore_robot: np.ndarray  #: bool [E, M] the pedestrian does not see external agent 0
 
 
 class OrcaStep(NamedTuple):
@@ -136,148 +150,25 @@ class OrcaStep(NamedTuple):
     stack: np.ndarray  #: int64 [E, 2 * V + 4, 2] the k-d tree walk's stack
 
     @classmethod
-    def build(
-        cls,
-        pos, vel, pref, radius, max_speed, active, ignore_robot,
-        ext_pos, ext_vel, ext_radius, ext_active,
-        obstacles: ObstacleSet, params: OrcaParams, out: np.ndarray,
-    ) -> OrcaStep:  # fmt: skip
-        """The step's arguments (arrays as the fields), with new scratch for its E envs."""
-        o = obstacles
+    def build(cls, inputs: CrowdInputs, params: OrcaParams, out: np.ndarray) -> OrcaStep:
+        """The step's arguments: the arrays of ``inputs`` and of its obstacle set as the
+        fields, ``params`` (its floats in float32, like RVO2), the output ``out``, and new
+        scratch for its E envs."""
+        i, o = inputs, inputs.obstacles
         mn = int(params.max_neighbors)
         return cls(
-            pos, vel, pref, radius, max_speed, active, ignore_robot,
-            ext_pos, ext_vel, ext_radius, ext_active,
+            i.pos, i.vel, i.pref_vel, i.radius, i.max_speed, i.active, i.ped_ignore_robot,
+            i.ext_pos, i.ext_vel, i.ext_radius, i.ext_active,
             o.point, o.direction, o.next, o.prev, o.convex, o.count,
             o.tree_edge, o.tree_left, o.tree_right,
             np.float32(params.neighbor_dist), mn, np.float32(params.time_horizon),
             np.float32(params.time_horizon_obst), np.float32(params.dt), out,
-            *orca_scratch(pos.shape[0], o.point.shape[1], mn),
+            *orca_scratch(i.pos.shape[0], o.point.shape[1], mn),
         )  # fmt: skip
 
 
 # ---------------------------------------------------------------------------
-# Linear programs (RVO2 Agent.cc: linearProgram1/2/3). Lines are rows of a
-# float32 [L, 4] array: direction x, y, point x, y. The feasible side of a line
-# is on the left of its direction.
-# ---------------------------------------------------------------------------
-
-
-@njit(cache=True)
-def _lp1(lines, line_no, radius, opt_x, opt_y, direction_opt):
-    """1-D program on line ``line_no`` bounded by the earlier lines and the disc."""
-    dx = lines[line_no, 0]
-    dy = lines[line_no, 1]
-    px = lines[line_no, 2]
-    py = lines[line_no, 3]
-    dot = px * dx + py * dy
-    disc = dot * dot + radius * radius - (px * px + py * py)
-    if disc < _ZERO:
-        return False, _ZERO, _ZERO
-    sq = np.sqrt(disc)
-    t_left = -dot - sq
-    t_right = -dot + sq
-    for i in range(line_no):
-        ddx = lines[i, 0]
-        ddy = lines[i, 1]
-        denom = dx * ddy - dy * ddx
-        numer = ddx * (py - lines[i, 3]) - ddy * (px - lines[i, 2])
-        if abs(denom) <= RVO_EPSILON:
-            if numer < _ZERO:
-                return False, _ZERO, _ZERO
-            continue
-        t = numer / denom
-        if denom >= _ZERO:
-            t_right = min(t_right, t)
-        else:
-            t_left = max(t_left, t)
-        if t_left > t_right:
-            return False, _ZERO, _ZERO
-    if direction_opt:
-        if opt_x * dx + opt_y * dy > _ZERO:
-            return True, px + t_right * dx, py + t_right * dy
-        return True, px + t_left * dx, py + t_left * dy
-    t = dx * (opt_x - px) + dy * (opt_y - py)
-    if t < t_left:
-        return True, px + t_left * dx, py + t_left * dy
-    if t > t_right:
-        return True, px + t_right * dx, py + t_right * dy
-    return True, px + t * dx, py + t * dy
-
-
-@njit(cache=True)
-def _lp2(lines, n_lines, radius, opt_x, opt_y, direction_opt):
-    """2-D program; returns (index of the failing line or n_lines, x, y)."""
-    if direction_opt:
-        rx = opt_x * radius
-        ry = opt_y * radius
-    elif opt_x * opt_x + opt_y * opt_y > radius * radius:
-        inv = _ONE / np.sqrt(opt_x * opt_x + opt_y * opt_y)
-        rx = (opt_x * inv) * radius
-        ry = (opt_y * inv) * radius
-    else:
-        rx = opt_x
-        ry = opt_y
-    for i in range(n_lines):
-        if lines[i, 0] * (lines[i, 3] - ry) - lines[i, 1] * (lines[i, 2] - rx) > _ZERO:
-            ok, nx, ny = _lp1(lines, i, radius, opt_x, opt_y, direction_opt)
-            if not ok:
-                return i, rx, ry
-            rx = nx
-            ry = ny
-    return n_lines, rx, ry
-
-
-@njit(cache=True)
-def _lp3(lines, n_lines, n_obst, begin, radius, rx, ry, proj):
-    """3-D fallback: minimise the worst violation of the agent lines."""
-    distance = _ZERO
-    for i in range(begin, n_lines):
-        dix = lines[i, 0]
-        diy = lines[i, 1]
-        pix = lines[i, 2]
-        piy = lines[i, 3]
-        if dix * (piy - ry) - diy * (pix - rx) > distance:
-            for k in range(n_obst):
-                proj[k, 0] = lines[k, 0]
-                proj[k, 1] = lines[k, 1]
-                proj[k, 2] = lines[k, 2]
-                proj[k, 3] = lines[k, 3]
-            n_proj = n_obst
-            for j in range(n_obst, i):
-                djx = lines[j, 0]
-                djy = lines[j, 1]
-                pjx = lines[j, 2]
-                pjy = lines[j, 3]
-                det = dix * djy - diy * djx
-                if abs(det) <= RVO_EPSILON:
-                    if dix * djx + diy * djy > _ZERO:
-                        continue
-                    qx = _HALF * (pix + pjx)
-                    qy = _HALF * (piy + pjy)
-                else:
-                    s = (djx * (piy - pjy) - djy * (pix - pjx)) / det
-                    qx = pix + s * dix
-                    qy = piy + s * diy
-                ex = djx - dix
-                ey = djy - diy
-                inv = _ONE / np.sqrt(ex * ex + ey * ey)
-                proj[n_proj, 0] = ex * inv
-                proj[n_proj, 1] = ey * inv
-                proj[n_proj, 2] = qx
-                proj[n_proj, 3] = qy
-                n_proj += 1
-            fail, nx, ny = _lp2(proj, n_proj, radius, -diy, dix, _TRUE)
-            if fail >= n_proj:
-                rx = nx
-                ry = ny
-            # else: floating-point trouble; RVO2 keeps the previous result.
-            distance = dix * (piy - ry) - diy * (pix - rx)
-    return rx, ry
-
-
-# ---------------------------------------------------------------------------
-# Lines
+# Agent lines (the obstacle lines: drlth.sim.crowd.orca_obstacles)
 # ---------------------------------------------------------------------------
 
 
@@ -344,297 +235,6 @@ def _agent_line(
     lines[k, 1] = dy
     lines[k, 2] = vx + share * ux
     lines[k, 3] = vy + share * uy
-
-
-@njit(cache=True)
-def _obstacle_lines(
-    e, px, py, vx, vy, r, inv_tho, o_pt, o_dir, o_next, o_prev, o_convex, nb, n_nb, lines
-):  # fmt: skip
-    """RVO2's obstacle ORCA lines for the sorted obstacle neighbours; returns the count."""
-    n_lines = 0
-    r_sq = r * r
-    for idx in range(n_nb):
-        ob1 = nb[idx]
-        ob2 = o_next[e, ob1]
-        rp1x = o_pt[e, ob1, 0] - px
-        rp1y = o_pt[e, ob1, 1] - py
-        rp2x = o_pt[e, ob2, 0] - px
-        rp2y = o_pt[e, ob2, 1] - py
-        covered = False
-        for j in range(n_lines):
-            ldx = lines[j, 0]
-            ldy = lines[j, 1]
-            ax = inv_tho * rp1x - lines[j, 2]
-            ay = inv_tho * rp1y - lines[j, 3]
-            bx = inv_tho * rp2x - lines[j, 2]
-            by = inv_tho * rp2y - lines[j, 3]
-            if (ax * ldy - ay * ldx) - inv_tho * r >= -RVO_EPSILON and (
-                bx * ldy - by * ldx
-            ) - inv_tho * r >= -RVO_EPSILON:
-                covered = True
-                break
-        if covered:
-            continue
-        dist_sq1 = rp1x * rp1x + rp1y * rp1y
-        dist_sq2 = rp2x * rp2x + rp2y * rp2y
-        ovx = o_pt[e, ob2, 0] - o_pt[e, ob1, 0]
-        ovy = o_pt[e, ob2, 1] - o_pt[e, ob1, 1]
-        s = ((-rp1x) * ovx + (-rp1y) * ovy) / (ovx * ovx + ovy * ovy)
-        qx = -rp1x - s * ovx
-        qy = -rp1y - s * ovy
-        dist_sq_line = qx * qx + qy * qy
-
-        if s < _ZERO and dist_sq1 <= r_sq:
-            # Collision with the left vertex; ignored when non-convex.
-            if o_convex[e, ob1]:
-                inv = _ONE / np.sqrt(dist_sq1)
-                lines[n_lines, 0] = -rp1y * inv
-                lines[n_lines, 1] = rp1x * inv
-                lines[n_lines, 2] = _ZERO
-                lines[n_lines, 3] = _ZERO
-                n_lines += 1
-            continue
-        if s > _ONE and dist_sq2 <= r_sq:
-            # Collision with the right vertex; the next edge handles it unless convex.
-            if o_convex[e, ob2] and rp2x * o_dir[e, ob2, 1] - rp2y * o_dir[e, ob2, 0] >= _ZERO:
-                inv = _ONE / np.sqrt(dist_sq2)
-                lines[n_lines, 0] = -rp2y * inv
-                lines[n_lines, 1] = rp2x * inv
-                lines[n_lines, 2] = _ZERO
-                lines[n_lines, 3] = _ZERO
-                n_lines += 1
-            continue
-        if s >= _ZERO and s <= _ONE and dist_sq_line <= r_sq:
-            # Collision with the edge.
-            lines[n_lines, 0] = -o_dir[e, ob1, 0]
-            lines[n_lines, 1] = -o_dir[e, ob1, 1]
-            lines[n_lines, 2] = _ZERO
-            lines[n_lines, 3] = _ZERO
-            n_lines += 1
-            continue
-
-        # No collision: legs (both from one vertex when seen obliquely).
-        if s < _ZERO and dist_sq_line <= r_sq:
-            if not o_convex[e, ob1]:
-                continue
-            ob2 = ob1
-            leg1 = np.sqrt(dist_sq1 - r_sq)
-            inv = _ONE / dist_sq1
-            llx = (rp1x * leg1 - rp1y * r) * inv
-            lly = (rp1x * r + rp1y * leg1) * inv
-            rlx = (rp1x * leg1 + rp1y * r) * inv
-            rly = (-rp1x * r + rp1y * leg1) * inv
-        elif s > _ONE and dist_sq_line <= r_sq:
-            if not o_convex[e, ob2]:
-                continue
-            ob1 = ob2
-            leg2 = np.sqrt(dist_sq2 - r_sq)
-            inv = _ONE / dist_sq2
-            llx = (rp2x * leg2 - rp2y * r) * inv
-            lly = (rp2x * r + rp2y * leg2) * inv
-            rlx = (rp2x * leg2 + rp2y * r) * inv
-            rly = (-rp2x * r + rp2y * leg2) * inv
-        else:
-            if o_convex[e, ob1]:
-                leg1 = np.sqrt(dist_sq1 - r_sq)
-                inv = _ONE / dist_sq1
-                llx = (rp1x * leg1 - rp1y * r) * inv
-                lly = (rp1x * r + rp1y * leg1) * inv
-            else:
-                llx = -o_dir[e, ob1, 0]
-                lly = -o_dir[e, ob1, 1]
-            if o_convex[e, ob2]:
-                leg2 = np.sqrt(dist_sq2 - r_sq)
-                inv = _ONE / dist_sq2
-                rlx = (rp2x * leg2 + rp2y * r) * inv
-                rly = (-rp2x * r + rp2y * leg2) * inv
-            else:
-                rlx = o_dir[e, ob1, 0]
-                rly = o_dir[e, ob1, 1]
-
-        # A leg of a convex vertex never points into the neighbouring edge.
-        left_nb = o_prev[e, ob1]
-        left_foreign = False
-        right_foreign = False
-        if o_convex[e, ob1] and llx * (-o_dir[e, left_nb, 1]) - lly * (-o_dir[e, left_nb, 0]) >= (
-            _ZERO
-        ):
-            llx = -o_dir[e, left_nb, 0]
-            lly = -o_dir[e, left_nb, 1]
-            left_foreign = True
-        if o_convex[e, ob2] and rlx * o_dir[e, ob2, 1] - rly * o_dir[e, ob2, 0] <= _ZERO:
-            rlx = o_dir[e, ob2, 0]
-            rly = o_dir[e, ob2, 1]
-            right_foreign = True
-
-        lcx = inv_tho * (o_pt[e, ob1, 0] - px)
-        lcy = inv_tho * (o_pt[e, ob1, 1] - py)
-        rcx = inv_tho * (o_pt[e, ob2, 0] - px)
-        rcy = inv_tho * (o_pt[e, ob2, 1] - py)
-        cvx = rcx - lcx
-        cvy = rcy - lcy
-        cv_sq = cvx * cvx + cvy * cvy
-        # An edge shorter than float32 resolves at the agent's distance (a k-d tree cut
-        # next to a vertex, or a short input edge, near coordinate 0) has both ends at one
-        # point of velocity space: it is seen as that vertex, as RVO2's obstacle1 ==
-        # obstacle2 (RVO2 would divide 0 by 0 here).
-        same = ob1 == ob2 or cv_sq == _ZERO
-        if same:
-            t = _HALF
-        else:
-            t = ((vx - lcx) * cvx + (vy - lcy) * cvy) / cv_sq
-        t_left = (vx - lcx) * llx + (vy - lcy) * lly
-        t_right = (vx - rcx) * rlx + (vy - rcy) * rly
-
-        if (t < _ZERO and t_left < _ZERO) or (same and t_left < _ZERO and t_right < _ZERO):
-            # Project on the left cut-off circle.
-            wx = vx - lcx
-            wy = vy - lcy
-            inv = _ONE / np.sqrt(wx * wx + wy * wy)
-            ux_ = wx * inv
-            uy_ = wy * inv
-            lines[n_lines, 0] = uy_
-            lines[n_lines, 1] = -ux_
-            lines[n_lines, 2] = lcx + (r * inv_tho) * ux_
-            lines[n_lines, 3] = lcy + (r * inv_tho) * uy_
-            n_lines += 1
-            continue
-        if t > _ONE and t_right < _ZERO:
-            # Project on the right cut-off circle.
-            wx = vx - rcx
-            wy = vy - rcy
-            inv = _ONE / np.sqrt(wx * wx + wy * wy)
-            ux_ = wx * inv
-            uy_ = wy * inv
-            lines[n_lines, 0] = uy_
-            lines[n_lines, 1] = -ux_
-            lines[n_lines, 2] = rcx + (r * inv_tho) * ux_
-            lines[n_lines, 3] = rcy + (r * inv_tho) * uy_
-            n_lines += 1
-            continue
-
-        if t < _ZERO or t > _ONE or same:
-            d_cut = _INF
-        else:
-            ax = vx - (lcx + t * cvx)
-            ay = vy - (lcy + t * cvy)
-            d_cut = ax * ax + ay * ay
-        if t_left < _ZERO:
-            d_left = _INF
-        else:
-            ax = vx - (lcx + t_left * llx)
-            ay = vy - (lcy + t_left * lly)
-            d_left = ax * ax + ay * ay
-        if t_right < _ZERO:
-            d_right = _INF
-        else:
-            ax = vx - (rcx + t_right * rlx)
-            ay = vy - (rcy + t_right * rly)
-            d_right = ax * ax + ay * ay
-
-        if d_cut <= d_left and d_cut <= d_right:
-            # Project on the cut-off line.
-            dx = -o_dir[e, ob1, 0]
-            dy = -o_dir[e, ob1, 1]
-            lines[n_lines, 0] = dx
-            lines[n_lines, 1] = dy
-            lines[n_lines, 2] = lcx + (r * inv_tho) * (-dy)
-            lines[n_lines, 3] = lcy + (r * inv_tho) * dx
-            n_lines += 1
-            continue
-        if d_left <= d_right:
-            if left_foreign:
-                continue
-            lines[n_lines, 0] = llx
-            lines[n_lines, 1] = lly
-            lines[n_lines, 2] = lcx + (r * inv_tho) * (-lly)
-            lines[n_lines, 3] = lcy + (r * inv_tho) * llx
-            n_lines += 1
-            continue
-        if right_foreign:
-            continue
-        dx = -rlx
-        dy = -rly
-        lines[n_lines, 0] = dx
-        lines[n_lines, 1] = dy
-        lines[n_lines, 2] = rcx + (r * inv_tho) * (-dy)
-        lines[n_lines, 3] = rcy + (r * inv_tho) * dx
-        n_lines += 1
-    return n_lines
-
-
-@njit(cache=True)
-def _obstacle_neighbors(
-    e, px, py, range_sq, o_pt, o_next, t_edge, t_left, t_right, n_nodes, nb, nb_d, stack
-):  # fmt: skip
-    """RVO2's obstacle k-d tree query, in its visiting order; returns the count.
-
-    ``nb`` receives edge ids sorted by squared distance (stable, as RVO2's
-    insertion sort), ``nb_d`` the distances.
-    """
-    if n_nodes == 0:
-        return 0
-    count = 0
-    sp = 0
-    stack[0, 0] = 0
-    stack[0, 1] = 0
-    sp = 1
-    while sp > 0:
-        sp -= 1
-        node = stack[sp, 0]
-        phase = stack[sp, 1]
-        ob1 = t_edge[e, node]
-        ob2 = o_next[e, ob1]
-        ax = o_pt[e, ob1, 0]
-        ay = o_pt[e, ob1, 1]
-        bx = o_pt[e, ob2, 0]
-        by = o_pt[e, ob2, 1]
-        agent_left = left_of(ax, ay, bx, by, px, py)
-        near = t_left[e, node] if agent_left >= _ZERO else t_right[e, node]
-        far = t_right[e, node] if agent_left >= _ZERO else t_left[e, node]
-        if phase == 0:
-            stack[sp, 0] = node
-            stack[sp, 1] = 1
-            sp += 1
-            if near >= 0:
-                stack[sp, 0] = near
-                stack[sp, 1] = 0
-                sp += 1
-            continue
-        ex = bx - ax
-        ey = by - ay
-        len_sq = ex * ex + ey * ey
-        # an edge whose float32 length squared is 0 (a kd-tree split within ~1e-19 m of a
-        # vertex) is a point, not a line: skip it (RVO2 would divide 0 by 0 here)
-        dist_sq_line = agent_left * agent_left / len_sq if len_sq > _ZERO else range_sq
-        if dist_sq_line < range_sq:
-            if agent_left < _ZERO:
-                # RVO2 Agent::insertObstacleNeighbor.
-                r = ((px - ax) * ex + (py - ay) * ey) / len_sq
-                if r < _ZERO:
-                    qx = px - ax
-                    qy = py - ay
-                elif r > _ONE:
-                    qx = px - bx
-                    qy = py - by
-                else:
-                    qx = px - (ax + r * ex)
-                    qy = py - (ay + r * ey)
-                d = qx * qx + qy * qy
-                if d < range_sq:
-                    i = count
-                    count += 1
-                    while i != 0 and d < nb_d[i - 1]:
-                        nb[i] = nb[i - 1]
-                        nb_d[i] = nb_d[i - 1]
-                        i -= 1
-                    nb[i] = ob1
-                    nb_d[i] = d
-            if far >= 0:
-                stack[sp, 0] = far
-                stack[sp, 1] = 0
-                sp += 1
-    return count
 
 
 # ---------------------------------------------------------------------------
@@ -805,6 +405,7 @@ def prepare_inputs(
     ext_active, ped_ignore_robot,
 ):  # fmt: skip
     """Check shapes and make contiguous float32/bool arrays; fill the optional inputs.
+    Returns them as a :class:`CrowdInputs`.
 
     Shared by every crowd model (see :data:`drlth.sim.crowd.CROWD_MODELS`).
 
@@ -845,7 +446,7 @@ def prepare_inputs(
         obstacles = empty_obstacles(n_env)
     if obstacles.num_envs != n_env:
         raise SensorDataError(f"obstacles cover {obstacles.num_envs} envs, the agents {n_env}")
-    return (
+    return CrowdInputs(
         pos, vel, pref_vel, radius, max_speed, active, obstacles, ext_pos, ext_vel, ext_radius,
         ext_active, ped_ignore_robot,
     )  # fmt: skip
@@ -884,11 +485,11 @@ def orca_velocities(
     :param out: optional float32 [E, M, 2] buffer to write into.
     :return: float32 [E, M, 2] new velocities; positions are left to the caller.
     """
-    (pos, vel, pref_vel, radius, max_speed, active, obstacles, ext_pos, ext_vel, ext_radius,
-     ext_active, ped_ignore_robot) = prepare_inputs(
+    inputs = prepare_inputs(
         pos, vel, pref_vel, radius, max_speed, active, obstacles, ext_pos, ext_vel, ext_radius,
         ext_active, ped_ignore_robot,
     )  # fmt: skip
+    pos, vel = inputs.pos, inputs.vel
     result = out
     if out is not None and out.shape != pos.shape:
         raise SensorDataError(f"out must have shape {pos.shape}, got {out.shape}")
@@ -901,12 +502,7 @@ def orca_velocities(
     ):
         # Every agent must see its neighbours' old velocities: never write in place.
         out = np.empty_like(pos)
-    _orca_kernel(
-        OrcaStep.build(
-            pos, vel, pref_vel, radius, max_speed, active, ped_ignore_robot,
-            ext_pos, ext_vel, ext_radius, ext_active, obstacles, params, out,
-        )
-    )  # fmt: skip
+    _orca_kernel(OrcaStep.build(inputs, params, out))
     if result is not None and result is not out:
         result[...] = out
         return result

@@ -315,7 +315,7 @@ def test_obstacle_query_skips_an_edge_of_zero_float32_length():
     # squared is 0; RVO2's query divided 0 by it (ZeroDivisionError in physics_step, found
     # by tools/repro_sim_crash.py). Such an edge is a point: it is skipped, and a real edge
     # of the same tree is still found.
-    from drlth.sim.crowd.orca import _obstacle_neighbors
+    from drlth.sim.crowd.orca_obstacles import _obstacle_neighbors
 
     f32 = np.float32
     o_pt = np.array([[[1.0, 0.0], [1.0, 1e-24], [2.0, 1.0], [2.0, -1.0]]], f32)
@@ -344,7 +344,7 @@ def test_an_edge_below_float32_resolution_is_seen_as_its_vertex():
     # vertex, or from the input, near coordinate 0. The edge is its vertex (RVO2's
     # obstacle1 == obstacle2): the ORCA line is that of a segment 1e-4 m long, which
     # float32 resolves.
-    from drlth.sim.crowd.orca import _obstacle_lines, _obstacle_neighbors
+    from drlth.sim.crowd.orca_obstacles import _obstacle_lines, _obstacle_neighbors
 
     f32 = np.float32
     px, py, vx, vy, r = f32(5.0), f32(-3.0), f32(-1.2), f32(0.7), f32(0.3)  # towards it

@@ -130,7 +130,7 @@ def test_pack_primitives_kernel_equals_the_array_code():
 
 
 def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
-    from drlth.sim.world import _ped_spot_free
+    from drlth.sim.layout import _ped_spot_free
 
     env = make_vec("DRLTH/Town02-Task2-v0", 2, history=1)
     env.reset(seed=1)
@@ -176,7 +176,7 @@ def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
 
 
 def test_keep_clear_rows_equal_the_list_form():
-    from drlth.sim.world import _discs
+    from drlth.sim.layout import _discs
 
     rng = np.random.default_rng(0)
     b = rng.uniform(-50, 50, (7, 5)).astype(np.float32)
