@@ -6,10 +6,12 @@ reads a field by name (``peds.pos``) or unpacks the group in its
 order. A new array is one field here and one line where the group is built, instead
 of an edit at every definition and call of the kernels that pass it on. The crowd's and
 the sensors' groups stand beside their kernels (:class:`~drlth.sim.crowd.orca.OrcaStep`,
-:class:`~drlth.sim.sensors.rig.SensorArgs`). Those two have one level of fields, with
-prefixes for their parts, because they were written for a ``prange`` loop, which rebuilds
-a named tuple from its fields and fails on a named tuple of named tuples; the step kernel
-is serial now (:func:`drlth.sim.physics.run_chunks`), so nested groups would compile.
+:class:`~drlth.sim.sensors.rig.SensorArgs`). ``OrcaStep`` has one level of fields, with
+prefixes for its parts, because it was written for a ``prange`` loop, which rebuilds a
+named tuple from its fields and fails on a named tuple of named tuples; the step kernel
+is serial now (:func:`drlth.sim.physics.run_chunks`), so nested groups compile:
+``SensorArgs`` holds the sensors' own groups (the LiDAR's beams, the BEV and camera
+tables, the map), which its kernels take as they are.
 
 The fields keep the types the loose arguments had (Python floats are float64, ints
 int64), so the kernels compile to the same code and compute the same bits.

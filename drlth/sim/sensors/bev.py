@@ -17,7 +17,7 @@ A cell is 1 when its centre
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -28,9 +28,9 @@ from drlth.sim.sensors.raster import mark_free_ground
 STREAM_BEV_FLIP = np.int64(6)  # (an int64, not a literal: one compile of stream_key)
 
 
-@dataclass(frozen=True)
-class BevTables:
-    """Per-cell constants, flattened row-major over [S, S]."""
+class BevTables(NamedTuple):
+    """Per-cell constants, flattened row-major over [S, S], and the map's size (what
+    :func:`bev_render` takes), read only."""
 
     x: np.ndarray
     """float64 [S*S] robot-frame forward coordinate of the cell centre [m]"""
@@ -50,6 +50,10 @@ class BevTables:
     """float64 [N] ``dist`` of the inner cells"""
     inner_beam: np.ndarray
     """int32 [N] ``beam`` of the inner cells"""
+    size: int
+    """S [cells]"""
+    cell: float
+    """cell side [m]"""
 
 
 def bev_tables(size: int, cell: float, beams: int, max_range: float) -> BevTables:
@@ -74,33 +78,39 @@ def bev_tables(size: int, cell: float, beams: int, max_range: float) -> BevTable
         inner_y=np.ascontiguousarray(y[inner]),
         inner_dist=np.ascontiguousarray(dist[inner]),
         inner_beam=np.ascontiguousarray(beam[inner]),
+        size=int(size),
+        cell=float(cell),
     )
 
 
 @njit(cache=True)
-def bev_render(
-    x, y, yaw, discs, boxes, vis, bx, by, inner, ix, iy, idist, ibeam, size, cell, code, ox, oy,
-    res, cells, out,
-):  # fmt: skip
+def bev_render(pose, discs, boxes, vis, tab, grid, cells, out):
     """BEV map of one environment (clean), written into ``out``.
 
-    :param x, y, yaw: robot pose (world frame).
+    :param pose: float64 [3] robot x, y [m], yaw [rad] (world frame).
     :param discs: [Md, 4]; boxes: [Mb, 6] (see ARCHITECTURE.md).
     :param vis: float32 [R] per-beam visible range [m] (LiDAR ranges after weather).
-    :param bx, by, inner, ix, iy, idist, ibeam: tables from :func:`bev_tables` (``x``, ``y``,
-        ``inner``, ``inner_x``, ``inner_y``, ``inner_dist``, ``inner_beam``).
-    :param code: uint8 [Y, X] packed map codes (bit 0 drivable, bit 1 occluder).
+    :param tab: :class:`BevTables` from :func:`bev_tables`.
+    :param grid: :class:`~drlth.sim.sensors.raster.SensorMap` (its codes and raster).
     :param cells: int32 [2, >= N] scratch: map column and row of each inner cell.
     :param out: uint8 [S, S].
     """
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    bx = tab.x
+    by = tab.y
+    size = tab.size
     c = math.cos(yaw)
     s = math.sin(yaw)
-    inv = 1.0 / res
     out[:] = 0
     flat = out.reshape(out.size)  # a view: cell p is flat[p] (no integer division per cell)
-    mark_free_ground(x, y, c, s, ix, iy, idist, ibeam, inner, vis, code, ox, oy, inv, cells, flat)
+    mark_free_ground(
+        x, y, c, s, tab.inner_x, tab.inner_y, tab.inner_dist, tab.inner_beam, tab.inner, vis,
+        grid, cells, flat,
+    )  # fmt: skip
     half = size / 2 - 0.5
-    invc = 1.0 / cell
+    invc = 1.0 / tab.cell
     for i in range(discs.shape[0]):
         r = float(discs[i, 2])
         if r <= 0.0:

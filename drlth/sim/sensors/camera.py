@@ -29,7 +29,7 @@ bounding prism bounds the pixels tested.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -43,9 +43,9 @@ STREAM_CAM_MISS = np.int64(1)
 STREAM_CAM_FLIP = np.int64(2)
 
 
-@dataclass(frozen=True)
-class CameraTables:
-    """Per-pixel constants, flattened row-major over [H, W]."""
+class CameraTables(NamedTuple):
+    """Per-pixel constants, flattened row-major over [H, W], and the camera's mount (what
+    :func:`fpv_render` takes), read only."""
 
     valid: np.ndarray
     """uint8 [H*W] 1 where the ray meets the ground within range"""
@@ -79,6 +79,14 @@ class CameraTables:
     """focal length [pixels]"""
     pitch: float
     """[rad] downward tilt"""
+    cam_x: float
+    """[m] optical centre, robot frame (``camera_x``)"""
+    cam_y: float
+    """[m] (``camera_y``)"""
+    cam_h: float
+    """[m] (``camera_height``)"""
+    max_range: float
+    """[m] ``camera_range``"""
 
 
 def camera_tables(
@@ -134,54 +142,44 @@ def camera_tables(
         ray_s=np.sin(ray_a),
         focal=f,
         pitch=p,
+        cam_x=float(cam_x),
+        cam_y=float(cam_y),
+        cam_h=float(cam_height),
+        max_range=float(max_range),
     )
 
 
 @njit(cache=True)
-def fpv_render(
-    x,
-    y,
-    yaw,
-    discs,
-    boxes,
-    cam_x,
-    cam_y,
-    cam_h,
-    max_range,
-    focal,
-    pitch,
-    tdx,
-    tdy,
-    tdz,
-    ttg,
-    pix,
-    pgx,
-    pgy,
-    ps,
-    pray,
-    ray_c,
-    ray_s,
-    code,
-    clear,
-    ox,
-    oy,
-    res,
-    occ,
-    cells,
-    out,
-):
+def fpv_render(pose, discs, boxes, tab, grid, occ, cells, out):
     """FPV mask of one environment (clean), written into ``out``.
 
-    :param x, y, yaw: robot pose (world frame).
+    :param pose: float64 [3] robot x, y [m], yaw [rad] (world frame).
     :param discs: [Md, 4]; boxes: [Mb, 6].
-    :param cam_x, cam_y, cam_h: camera mount [m] in the robot frame.
-    :param tdx, tdy, tdz, ttg: per-pixel tables (``dx``, ``dy``, ``dz``, ``tg``); pix: valid
-        pixel list; pgx, pgy, ps, pray: their ``gx``, ``gy``, ``s``, ``ray``; ray_c, ray_s:
-        occluder rays (robot frame).
+    :param tab: :class:`CameraTables` from :func:`camera_tables` (the per-pixel tables,
+        the valid pixels, the occluder rays and the mount).
+    :param grid: :class:`~drlth.sim.sensors.raster.SensorMap`.
     :param occ: float64 [K] scratch: distance to the first occluder per ray [m].
     :param cells: int32 [2, >= N] scratch: map column and row of each valid pixel.
     :param out: uint8 [H, W].
     """
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    cam_x = tab.cam_x
+    cam_y = tab.cam_y
+    cam_h = tab.cam_h
+    max_range = tab.max_range
+    focal = tab.focal
+    tdx = tab.dx
+    tdy = tab.dy
+    tdz = tab.dz
+    ttg = tab.tg
+    ray_c = tab.ray_c
+    ray_s = tab.ray_s
+    clear = grid.clear
+    ox = grid.ox
+    oy = grid.oy
+    res = grid.res
     hh, ww = out.shape
     c = math.cos(yaw)
     s = math.sin(yaw)
@@ -213,9 +211,12 @@ def fpv_render(
         occ[k] = trace_occluders(gx0, gy0, wdx, wdy, tmax, clear) * res
     out[:] = 0
     flat = out.reshape(out.size)  # a view: pixel p is flat[p] (no integer division per pixel)
-    mark_free_ground(x, y, c, s, pgx, pgy, ps, pray, pix, occ, code, ox, oy, inv, cells, flat)
-    cp = math.cos(pitch)
-    sp = math.sin(pitch)
+    mark_free_ground(
+        x, y, c, s, tab.pix_gx, tab.pix_gy, tab.pix_s, tab.pix_ray, tab.pix, occ, grid, cells,
+        flat,
+    )  # fmt: skip
+    cp = math.cos(tab.pitch)
+    sp = math.sin(tab.pitch)
     for i in range(discs.shape[0]):
         r = float(discs[i, 2])
         if r <= 0.0:

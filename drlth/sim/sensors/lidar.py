@@ -12,20 +12,39 @@ agent hit. A robot centre inside an obstacle gives range 0 on every beam.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
+from drlth.sim.sensors.config import P_DROPOUT, P_SPUR_MAX, P_SPUR_MIN, P_SPURIOUS
 from drlth.sim.sensors.noise import draw, stream_key
 from drlth.sim.sensors.raster import trace_occluders, trace_occluders4
 
 _TWO_PI = 2.0 * math.pi
 
 
+class LidarBeams(NamedTuple):
+    """The LiDAR's beams (:func:`lidar_beams`), read only."""
+
+    dir_c: np.ndarray
+    """float64 [R] robot-frame beam directions (cosine)"""
+    dir_s: np.ndarray
+    """float64 [R] (sine)"""
+    max_range: float
+    """[m] range reported when nothing is hit"""
+
+
 def beam_directions(beams: int) -> tuple[np.ndarray, np.ndarray]:
     """Robot-frame unit directions of the beams: cos, sin float64 [R] each."""
     a = np.arange(beams, dtype=np.float64) * (_TWO_PI / beams)
     return np.cos(a), np.sin(a)
+
+
+def lidar_beams(beams: int, max_range: float) -> LidarBeams:
+    """The :class:`LidarBeams` of ``beams`` beams reaching ``max_range`` [m]."""
+    dir_c, dir_s = beam_directions(beams)
+    return LidarBeams(dir_c=dir_c, dir_s=dir_s, max_range=float(max_range))
 
 
 @njit(cache=True)
@@ -60,18 +79,26 @@ def slab_2d(ox, oy, dx, dy, hl, hw):
 
 
 @njit(cache=True)
-def lidar_scan(x, y, yaw, discs, boxes, dir_c, dir_s, max_range, clear, ox, oy, res, out):
+def lidar_scan(pose, discs, boxes, beams, grid, out):
     """Ranges of one environment, written into ``out``.
 
-    :param x, y, yaw: robot pose (world frame) [m, m, rad].
+    :param pose: float64 [3] robot x, y [m], yaw [rad] (world frame).
     :param discs: [Md, 4] x, y, radius, height (radius 0 = empty slot).
     :param boxes: [Mb, 6] cx, cy, yaw, half-length, half-width, height (half-length 0 = empty).
-    :param dir_c, dir_s: float64 [R] robot-frame beam directions.
-    :param max_range: [m] range reported when nothing is hit.
-    :param clear: uint8 [Y, X] Chebyshev clearance of the occluders (see ``raster``).
-    :param ox, oy, res: raster origin [m] and resolution [m/cell].
+    :param beams: :class:`LidarBeams`.
+    :param grid: :class:`~drlth.sim.sensors.raster.SensorMap` (its clearance and raster).
     :param out: float32 [R] ranges [m].
     """
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    dir_c = beams.dir_c
+    dir_s = beams.dir_s
+    max_range = beams.max_range
+    clear = grid.clear
+    ox = grid.ox
+    oy = grid.oy
+    res = grid.res
     nb = dir_c.shape[0]
     dth = _TWO_PI / nb
     c = math.cos(yaw)
@@ -198,16 +225,23 @@ STREAM_SPURIOUS_DIST = np.int64(5)
 
 
 @njit(cache=True)
-def lidar_weather(ranges, vis, max_range, dropout, spurious, spur_min, spur_max, seed, step):
+def lidar_weather(ranges, vis, max_range, wpar, seed, step):
     """Rain / fog LiDAR errors on one scan; fills the BEV visibility ``vis``.
 
-    A dropped beam reports ``max_range`` and sees nothing (``vis = 0``); a
-    spurious near return at ``d ~ U[spur_min, spur_max]`` replaces a farther
-    true return in both.
+    A dropped beam (probability ``dropout``) reports ``max_range`` and sees nothing
+    (``vis = 0``); a spurious near return (probability ``spurious``) at
+    ``d ~ U[spur_min, spur_max]`` replaces a farther true return in both.
 
     :param ranges: float32 [R] ranges [m], modified in place.
     :param vis: float32 [R] output: range up to which the BEV sees along each beam [m].
+    :param wpar: float64 [N_WEATHER_PARAMS] the weather's row of
+        :func:`~drlth.sim.sensors.config.weather_table` (``P_DROPOUT``, ``P_SPURIOUS``,
+        ``P_SPUR_MIN``, ``P_SPUR_MAX`` are read).
     """
+    dropout = wpar[P_DROPOUT]
+    spurious = wpar[P_SPURIOUS]
+    spur_min = wpar[P_SPUR_MIN]
+    spur_max = wpar[P_SPUR_MAX]
     kd = stream_key(seed, step, STREAM_DROPOUT)
     ks = stream_key(seed, step, STREAM_SPURIOUS)
     kr = stream_key(seed, step, STREAM_SPURIOUS_DIST)

@@ -17,6 +17,7 @@ cell (row, col) = (floor(gy), floor(gx)) as in ARCHITECTURE.md.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -26,6 +27,22 @@ from drlth.errors import MapError
 DRIVABLE = np.uint8(1)
 OCCLUDER = np.uint8(2)
 _FAR = 1 << 30
+
+
+class SensorMap(NamedTuple):
+    """The map as the sensors read it (built once by
+    :class:`~drlth.sim.sensors.rig.SensorRig`), read only."""
+
+    code: np.ndarray
+    """uint8 [Y, X] packed codes (bit 0 drivable, bit 1 occluder; :func:`pack_map`)"""
+    clear: np.ndarray
+    """uint8 [Y, X] Chebyshev clearance of the occluders (:func:`chebyshev_clearance`)"""
+    ox: float
+    """world x of the corner of cell (0, 0) [m]"""
+    oy: float
+    """world y of the corner of cell (0, 0) [m]"""
+    res: float
+    """cell side [m]"""
 
 
 def pack_map(drivable: np.ndarray, occluder: np.ndarray) -> np.ndarray:
@@ -239,8 +256,7 @@ def cell_index(f):
 
 
 @njit(cache=True)
-def mark_free_ground(x, y, c, s, px, py, dist, ray, index, reach, code, ox, oy, inv, cells,
-                     flat):  # fmt: skip
+def mark_free_ground(x, y, c, s, px, py, dist, ray, index, reach, grid, cells, flat):
     """Mark the seen points that lie on free drivable ground: ``flat[index[q]] = 1``.
 
     Point q (robot frame ``px[q], py[q]`` [m], pose ``x, y`` and heading cos/sin ``c, s``)
@@ -248,8 +264,12 @@ def mark_free_ground(x, y, c, s, px, py, dist, ray, index, reach, code, ox, oy, 
     and its map cell has code 1 (drivable, not an occluder). Two passes: the map cells of all
     points over contiguous tables (branch-free, SIMD), then the tests.
 
-    :param inv: 1 / map resolution. :param cells: int32 [2, >= N] scratch.
+    :param grid: :class:`SensorMap`. :param cells: int32 [2, >= N] scratch.
     """
+    code = grid.code
+    ox = grid.ox
+    oy = grid.oy
+    inv = 1.0 / grid.res
     ny, nx = code.shape
     n = index.shape[0]
     cols = cells[0]

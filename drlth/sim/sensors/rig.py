@@ -21,29 +21,25 @@ import numpy as np
 from numba import njit
 
 from drlth.errors import MapError, SensorDataError
-from drlth.sim.sensors.bev import bev_flip, bev_render, bev_tables
-from drlth.sim.sensors.camera import camera_tables, fpv_render, fpv_weather
+from drlth.sim.sensors.bev import BevTables, bev_flip, bev_render, bev_tables
+from drlth.sim.sensors.camera import CameraTables, camera_tables, fpv_render, fpv_weather
 from drlth.sim.sensors.config import (
     P_BEV_FLIP,
     P_CAM_FLIP,
-    P_DROPOUT,
-    P_SPUR_MAX,
-    P_SPUR_MIN,
-    P_SPURIOUS,
     SensorConfig,
     Weather,
     camera_miss_probability,
     weather_table,
 )
-from drlth.sim.sensors.lidar import beam_directions, lidar_scan, lidar_weather
-from drlth.sim.sensors.raster import chebyshev_clearance, pack_map
+from drlth.sim.sensors.lidar import LidarBeams, lidar_beams, lidar_scan, lidar_weather
+from drlth.sim.sensors.raster import SensorMap, chebyshev_clearance, pack_map
 
 
 class SensorArgs(NamedTuple):
     """The arguments of :func:`observe_env` after the scene, by name
     (:meth:`SensorRig.kernel_args`): the step's frame, the rig's tables (built once, read
-    only), the output buffers and scratch. One level of fields: the step's parallel loop
-    takes a named tuple, not a named tuple of named tuples."""
+    only; the sensors' own groups, as their kernels take them), the output buffers and
+    scratch."""
 
     weather: np.ndarray  #: int64 [E] weather codes (:class:`Weather`)
     seed: np.ndarray  #: uint64 [E] seeds of the perception errors
@@ -52,41 +48,10 @@ class SensorArgs(NamedTuple):
     wtab: np.ndarray  #: float64 [4, N_WEATHER_PARAMS] from ``weather_table``
     p_miss: np.ndarray  #: float64 [4, H*W] camera miss probability per weather and pixel
     miss_any: np.ndarray  #: bool [4] whether any of a weather's ``p_miss`` is > 0
-    # the LiDAR's beams
-    dir_c: np.ndarray  #: float64 [R] robot-frame beam directions (cosine)
-    dir_s: np.ndarray  #: float64 [R] (sine)
-    lidar_range: float  #: [m] range reported when nothing is hit
-    # the BEV map's cells (:class:`~drlth.sim.sensors.bev.BevTables`)
-    bev_x: np.ndarray  #: float64 [S*S] robot-frame forward coordinate of the cells [m]
-    bev_y: np.ndarray  #: float64 [S*S] robot-frame left coordinate [m]
-    bev_inner: np.ndarray  #: int32 [N] flat indices of the cells within the LiDAR range
-    bev_inner_x: np.ndarray  #: float64 [N]
-    bev_inner_y: np.ndarray  #: float64 [N]
-    bev_inner_dist: np.ndarray  #: float64 [N]
-    bev_inner_beam: np.ndarray  #: int32 [N]
-    bev_size: int  #: S [cells]
-    bev_cell: float  #: [m]
-    # the camera's mount and pixels (:class:`~drlth.sim.sensors.camera.CameraTables`)
-    #: float64 [6] camera_x, camera_y, camera_height, camera_range [m], focal [pixels],
-    #: pitch [rad]
-    cam: np.ndarray
-    cam_dx: np.ndarray  #: float64 [H*W] ray direction, robot frame
-    cam_dy: np.ndarray
-    cam_dz: np.ndarray
-    cam_tg: np.ndarray  #: float64 [H*W] ray parameter of the ground point
-    cam_pix: np.ndarray  #: int32 [N] flat indices of the valid pixels
-    cam_pix_gx: np.ndarray  #: float64 [N]
-    cam_pix_gy: np.ndarray  #: float64 [N]
-    cam_pix_s: np.ndarray  #: float64 [N]
-    cam_pix_ray: np.ndarray  #: int32 [N]
-    cam_ray_c: np.ndarray  #: float64 [K] robot-frame directions of the occluder rays
-    cam_ray_s: np.ndarray
-    # the map
-    code: np.ndarray  #: uint8 [Y, X] packed codes (bit 0 drivable, bit 1 occluder)
-    clearance: np.ndarray  #: uint8 [Y, X] Chebyshev clearance of ``code``
-    ox: float  #: world x of the corner of cell (0, 0) [m]
-    oy: float  #: world y [m]
-    res: float  #: cell side [m]
+    beams: LidarBeams  #: the LiDAR's beams
+    bev_tables: BevTables  #: the BEV map's cells
+    cam_tables: CameraTables  #: the camera's pixels and mount
+    grid: SensorMap  #: the map
     # outputs and scratch, E rows each
     fpv: np.ndarray  #: uint8 [E, H, W] output
     bev: np.ndarray  #: uint8 [E, S, S] output
@@ -100,40 +65,24 @@ class SensorArgs(NamedTuple):
 @njit(cache=True)
 def observe_env(e, pose, discs, boxes, s):
     """Environment ``e``'s part of :func:`observe_batch` (arguments as there)."""
-    x = pose[e, 0]
-    y = pose[e, 1]
-    yaw = pose[e, 2]
     w = s.weather[e]
     sd = s.seed[e]
     st = s.step[e]
-    wtab = s.wtab
-    cam = s.cam
+    wpar = s.wtab[w]
+    p = pose[e]
+    d = discs[e]
+    b = boxes[e]
     ranges = s.ranges[e]
     vis = s.vis[e]
     cells = s.cells[e]
     bev = s.bev[e]
     fpv = s.fpv[e]
-    lidar_scan(
-        x, y, yaw, discs[e], boxes[e], s.dir_c, s.dir_s, s.lidar_range, s.clearance,
-        s.ox, s.oy, s.res, ranges,
-    )  # fmt: skip
-    lidar_weather(
-        ranges, vis, s.lidar_range, wtab[w, P_DROPOUT], wtab[w, P_SPURIOUS],
-        wtab[w, P_SPUR_MIN], wtab[w, P_SPUR_MAX], sd, st,
-    )  # fmt: skip
-    bev_render(
-        x, y, yaw, discs[e], boxes[e], vis, s.bev_x, s.bev_y, s.bev_inner, s.bev_inner_x,
-        s.bev_inner_y, s.bev_inner_dist, s.bev_inner_beam, s.bev_size, s.bev_cell, s.code,
-        s.ox, s.oy, s.res, cells, bev,
-    )  # fmt: skip
-    bev_flip(bev, wtab[w, P_BEV_FLIP], sd, st)
-    fpv_render(
-        x, y, yaw, discs[e], boxes[e], cam[0], cam[1], cam[2], cam[3], cam[4], cam[5],
-        s.cam_dx, s.cam_dy, s.cam_dz, s.cam_tg, s.cam_pix, s.cam_pix_gx, s.cam_pix_gy,
-        s.cam_pix_s, s.cam_pix_ray, s.cam_ray_c, s.cam_ray_s, s.code, s.clearance,
-        s.ox, s.oy, s.res, s.occ[e], cells, fpv,
-    )  # fmt: skip
-    fpv_weather(fpv, s.cam_pix, s.p_miss[w], s.miss_any[w], wtab[w, P_CAM_FLIP], sd, st)
+    lidar_scan(p, d, b, s.beams, s.grid, ranges)
+    lidar_weather(ranges, vis, s.beams.max_range, wpar, sd, st)
+    bev_render(p, d, b, vis, s.bev_tables, s.grid, cells, bev)
+    bev_flip(bev, wpar[P_BEV_FLIP], sd, st)
+    fpv_render(p, d, b, s.cam_tables, s.grid, s.occ[e], cells, fpv)
+    fpv_weather(fpv, s.cam_tables.pix, s.p_miss[w], s.miss_any[w], wpar[P_CAM_FLIP], sd, st)
 
 
 @njit(cache=True)
@@ -180,8 +129,15 @@ class SensorRig:
             raise MapError(f"resolution must be positive, got {resolution}")
         self.origin = origin
         self.resolution = float(resolution)
+        self.grid = SensorMap(
+            code=self.code,
+            clear=self.clearance,
+            ox=float(origin[0]),
+            oy=float(origin[1]),
+            res=self.resolution,
+        )
         c = config
-        self.dir_c, self.dir_s = beam_directions(c.beams)
+        self.beams = lidar_beams(c.beams, c.lidar_range)
         self.bev_tables = bev_tables(c.bev_size, c.bev_cell, c.beams, c.lidar_range)
         self.cam_tables = camera_tables(
             c.fpv_width,
@@ -202,22 +158,12 @@ class SensorRig:
             )
             * t.valid
         )  # float64 [4, H*W]
-        b = self.bev_tables
-        mount = [c.camera_x, c.camera_y, c.camera_height, c.camera_range, t.focal, t.pitch]
         # the tables of every call of kernel_args (the frame and buffers: per call)
         self._args = SensorArgs(
             weather=None, seed=None, step=None,
             wtab=self.weather_table, p_miss=self.camera_miss,
             miss_any=np.ascontiguousarray((self.camera_miss > 0.0).any(axis=1)),
-            dir_c=self.dir_c, dir_s=self.dir_s, lidar_range=float(c.lidar_range),
-            bev_x=b.x, bev_y=b.y, bev_inner=b.inner, bev_inner_x=b.inner_x,
-            bev_inner_y=b.inner_y, bev_inner_dist=b.inner_dist, bev_inner_beam=b.inner_beam,
-            bev_size=c.bev_size, bev_cell=float(c.bev_cell),
-            cam=np.array(mount, np.float64), cam_dx=t.dx, cam_dy=t.dy, cam_dz=t.dz,
-            cam_tg=t.tg, cam_pix=t.pix, cam_pix_gx=t.pix_gx, cam_pix_gy=t.pix_gy,
-            cam_pix_s=t.pix_s, cam_pix_ray=t.pix_ray, cam_ray_c=t.ray_c, cam_ray_s=t.ray_s,
-            code=self.code, clearance=self.clearance, ox=float(self.origin[0]),
-            oy=float(self.origin[1]), res=self.resolution,
+            beams=self.beams, bev_tables=self.bev_tables, cam_tables=t, grid=self.grid,
             fpv=None, bev=None, ranges=None, vis=None, occ=None, cells=None,
         )  # fmt: skip
         self._vis = np.zeros((0, c.beams), np.float32)
