@@ -1,7 +1,7 @@
 """SensorRig: LiDAR ranges, BEV map and FPV mask of many environments in one call.
 
-Per environment, in one Numba function (:func:`observe_env`; the step's parallel region
-calls it for each env, :func:`observe_batch` for a few envs on the calling thread):
+Per environment, in one Numba function (:func:`observe_env`; the step kernel calls it
+for each env of its chunk, :func:`observe_batch` for a few envs on the calling thread):
 
 1. LiDAR scan (exact agent and occluder hits) -> ranges [R];
 2. LiDAR weather (dropout, spurious returns) -> reported ranges + BEV visibility;
@@ -88,7 +88,7 @@ def observe_env(e, pose, discs, boxes, s):
 @njit(cache=True)
 def observe_batch(pose, discs, boxes, s):
     """All sensors of E environments (see the module docstring), one after the other on
-    the calling thread. The step's parallel region renders them per env
+    the calling thread. The step kernel renders them per env
     (:func:`~drlth.sim.physics.physics_step`); what is left to this kernel (the first frame
     of an episode, :meth:`SensorRig.observe`) is a few envs at a time, where waking the
     worker threads would cost more than it saves, and one kernel for both compiles once.
@@ -245,7 +245,7 @@ class SensorRig:
         out: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Render all sensors of E environments (on the calling thread: a step renders them
-        in its parallel region, see :meth:`World.step <drlth.sim.world.World.step>`).
+        in its own kernel calls, see :meth:`World.step <drlth.sim.world.World.step>`).
 
         :param pose: [E, 3] robot x, y [m], yaw [rad], world frame.
         :param discs: [E, Md, 4] x, y, radius, height (radius 0 = empty slot).

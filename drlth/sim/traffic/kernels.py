@@ -797,7 +797,7 @@ def traffic_step(lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel,
     path_all, cand_all, src_all, near_all, blk_all, dec_all = traffic_scratch(
         n_env, veh.pos.shape[1], cyc.pos.shape[1], boxes.shape[1], discs.shape[1], vp, cp
     )
-    # a serial loop: the world steps the traffic inside its own parallel region
+    # a serial loop: the world steps the traffic per env inside its step kernel
     # (drlth.sim.physics); this batched form serves direct calls and tests
     obst = Obstacles(boxes, box_vel, discs, disc_vel)
     for e in range(n_env):
