@@ -34,8 +34,8 @@ log:
   progress_bar: true            # the tests check that each phase names its bar
 recipe:
   demos: {steps: 64, env_ids: [DRLTH/Town02-Stage1-v0, DRLTH/Town02-Stage2-v0]}  # 1 env each
-  bc: {epochs: 1}
-  dagger: {rounds: 1, steps: [32], epochs: 1, env_ids: [DRLTH/Town02-Stage2-v0]}
+  bc: {epochs: 1, mirror: 0.25}
+  dagger: {rounds: 1, steps: [32], epochs: 1, env_ids: [DRLTH/Town02-Stage2-v0], mirror: 0.75}
   ppo_stage1: {timesteps: 192}
   ppo_stage2:
     timesteps: 128

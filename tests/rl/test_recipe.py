@@ -67,6 +67,14 @@ def full_run(tmp_path_factory):
         recs = _patch_phases(mp)
         mp.setattr(recipe_mod, "validate", _Recorder(recipe_mod.validate, seeds))
         mp.setattr(trainer_mod, "validate", _Recorder(trainer_mod.validate, seeds))
+        fits = []
+
+        def fit_bc(*args, **kwargs):
+            fits.append(kwargs.get("mirror"))
+            return real_fit_bc(*args, **kwargs)
+
+        real_fit_bc = recipe_mod.fit_bc
+        mp.setattr(recipe_mod, "fit_bc", fit_bc)
         import contextlib
         import io
 
@@ -76,7 +84,9 @@ def full_run(tmp_path_factory):
             rc = main(["train", str(TINY), "--out", str(out)])
         seconds = time.perf_counter() - t0
     assert rc == 0, err.getvalue()[-3000:]
-    return out, err.getvalue(), seeds, {k: list(v.calls) for k, v in recs.items()}, seconds
+    calls = {k: list(v.calls) for k, v in recs.items()}
+    calls["fit_bc_mirror"] = fits
+    return out, err.getvalue(), seeds, calls, seconds
 
 
 def test_tiny_recipe_runs_every_phase_and_selects_by_validation(full_run):
@@ -85,6 +95,8 @@ def test_tiny_recipe_runs_every_phase_and_selects_by_validation(full_run):
     man = json.loads((run / "recipe.json").read_text())
     assert man["phases"] == list(PHASES) and man["completed"] == list(PHASES)
     assert calls["phase_ppo"] == ["ppo_stage1", "ppo_stage2"]
+    # each imitation fit gets its own phase's mirror probability (recipe_tiny.yaml)
+    assert calls["fit_bc_mirror"] == [0.25, 0.75]
     for p in PHASES:
         assert f"{p}" in err  # each phase names its progress bar
     # each phase's outputs
