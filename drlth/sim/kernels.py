@@ -137,30 +137,26 @@ def robot_collision(
 
 
 @njit(cache=True)
-def integrate_env(
-    e: int,
-    ped_pos: np.ndarray,  # [E, Mp, 2] in/out
-    ped_vel: np.ndarray,  # [E, Mp, 2] in/out
-    ped_radius: np.ndarray,  # [E, Mp]
-    ped_active: np.ndarray,  # [E, Mp]
-    blocked: np.ndarray,  # [E, Mp] out: the move was refused this sub-step
-    static_box: np.ndarray,  # [E, Ms, 5]
-    static_active: np.ndarray,  # [E, Ms]
-    walkable: np.ndarray,  # [Y, X] uint8 walk levels (drlth.sim.walkers)
-    ox: float,
-    oy: float,
-    res: float,
-    dt: float,
-    ped_level: np.ndarray,  # [E, Mp] uint8 largest walk level each pedestrian may enter
-) -> None:
+def integrate_env(e: int, peds, scene, dt: float) -> None:
     """p += v dt for every pedestrian of environment ``e``, refusing moves into static
     geometry.
 
     A move whose end lies off the pedestrian's walkable area (the cells of walk level
-    1..``ped_level``) or inside a static obstacle is refused: the pedestrian stays and
-    its velocity is zeroed (``blocked`` set), so no pedestrian ever ends inside static
-    geometry or, on the sidewalks, on the road.
+    1..``peds.level``) or inside a static obstacle is refused: the pedestrian stays and
+    its velocity is zeroed (``peds.blocked`` set), so no pedestrian ever ends inside
+    static geometry or, on the sidewalks, on the road.
+
+    :param e: the environment.
+    :param peds: :class:`~drlth.sim.state.Pedestrians`: ``pos`` and ``vel`` in/out,
+        ``blocked`` out (the move was refused this sub-step), ``level`` the largest walk
+        level each pedestrian may enter.
+    :param scene: :class:`~drlth.sim.state.Scene`: the static boxes and the walk levels.
+    :param dt: the sub-step [s].
     """
+    ped_pos, ped_vel, ped_radius, ped_active, blocked = peds[:5]
+    ped_level = peds.level
+    static_box, static_active = scene.static_box, scene.static_active
+    walkable, ox, oy, res = scene.walkable, scene.ox, scene.oy, scene.res
     M = ped_active.shape[1]
     for i in range(M):
         if not ped_active[e, i]:
@@ -194,34 +190,28 @@ def integrate_env(
 
 
 @njit(cache=True)
-def goals_env(
-    e,
-    ped_pos: np.ndarray,  # [E, Mp, 2]
-    ped_goal: np.ndarray,  # [E, Mp, 2] in/out
-    ped_home: np.ndarray,  # [E, Mp, 2]
-    ped_wander: np.ndarray,  # [E, Mp] radius of the goal disc around home [m]
-    ped_active: np.ndarray,
-    ped_standing: np.ndarray,
-    blocked: np.ndarray,  # [E, Mp] a move was refused: pick a new goal
-    goal_count: np.ndarray,  # [E, Mp] int64 in/out, counter for the hash RNG
-    seeds: np.ndarray,  # [E] uint64
-    walkable: np.ndarray,
-    ox: float,
-    oy: float,
-    res: float,
-    reach: float,
-    ped_level: np.ndarray,  # [E, Mp] uint8 in/out: walk permission of the new leg
-    walk_mode: int,  # 0 road (first build), 1 sidewalk (CARLA-like)
-    cross_factor: float,  # sidewalk mode: probability that a new leg crosses the road
-    ped_radius: np.ndarray,  # [E, Mp]
-) -> None:
+def goals_env(e, peds, scene, params) -> None:
     """Give a new goal to the pedestrians of environment ``e`` that reached theirs (within
-    ``reach``) or were blocked.
+    ``params.goal_reach``) or were blocked.
 
-    Road mode (``walk_mode`` 0): new goals are uniform in the disc of radius
-    ``ped_wander`` around the home point, on walkable ground (up to 16 tries, else
-    home). Sidewalk mode: :func:`sidewalk_goal`.
+    Road mode (``params.walk_mode`` 0): new goals are uniform in the disc of radius
+    ``peds.wander`` around the home point, on walkable ground (up to 16 tries, else
+    home). Sidewalk mode (1, CARLA-like): :func:`sidewalk_goal`, which crosses the road
+    between crossings with probability ``params.cross_factor``.
+
+    :param e: the environment.
+    :param peds: :class:`~drlth.sim.state.Pedestrians`: ``goal``, ``home``, ``goal_count``
+        (the hash RNG's counter) and ``level`` (the new leg's walk permission) in/out;
+        ``blocked``: a move was refused, pick a new goal.
+    :param scene: :class:`~drlth.sim.state.Scene`: the walk levels and the grid.
+    :param params: :class:`~drlth.sim.state.StepParams`: ``goal_seed``, ``goal_reach``,
+        ``walk_mode``, ``cross_factor``.
     """
+    ped_pos, ped_radius, ped_active, blocked = peds.pos, peds.radius, peds.active, peds.blocked
+    ped_goal, ped_home, ped_wander, ped_standing, goal_count, ped_level = peds[5:]
+    walkable, ox, oy, res = scene.walkable, scene.ox, scene.oy, scene.res
+    seeds, reach = params.goal_seed, params.goal_reach
+    walk_mode, cross_factor = params.walk_mode, params.cross_factor
     M = ped_active.shape[1]
     for i in range(M):
         if not ped_active[e, i] or ped_standing[e, i]:
@@ -393,40 +383,31 @@ def preferred_velocities(
 
 
 @njit(cache=True)
-def robot_env(
-    e,
-    pose: np.ndarray,  # [E, 3] in/out
-    v: np.ndarray,  # [E]
-    w: np.ndarray,  # [E]
-    dt: float,
-    hl: float,
-    hw: float,
-    ped_pos: np.ndarray,  # [E, Mp, 2]
-    ped_radius: np.ndarray,
-    ped_active: np.ndarray,
-    cyc_pos: np.ndarray,  # [E, Mc, 2]
-    cyc_radius: np.ndarray,
-    cyc_active: np.ndarray,
-    veh_pos: np.ndarray,  # [E, Mv, 2]
-    veh_yaw: np.ndarray,
-    veh_length: np.ndarray,
-    veh_width: np.ndarray,
-    veh_active: np.ndarray,
-    static_box: np.ndarray,  # [E, Ms, 5]
-    static_active: np.ndarray,
-    drivable: np.ndarray,
-    ox: float,
-    oy: float,
-    res: float,
-    collision: np.ndarray,  # [E] int8 in/out: first collision of the control step
-    min_ped: np.ndarray,  # [E] float64 in/out
-) -> None:
+def robot_env(e, robot, peds, veh, cyc, scene, dt: float, collision, min_ped) -> None:
     """Move the robot of environment ``e`` by one physics sub-step and record its first
     collision.
 
     An environment that already collided during this control step keeps its
     first collision class; the robot still moves (the env ends the episode).
+
+    :param e: the environment.
+    :param robot: :class:`~drlth.sim.state.Robot`: the pose in/out, the commands and
+        the box's half length and width.
+    :param peds: :class:`~drlth.sim.state.Pedestrians`, ``veh``
+        :class:`~drlth.sim.state.Vehicles` and ``cyc`` :class:`~drlth.sim.state.Cyclists`:
+        what the robot may hit.
+    :param scene: :class:`~drlth.sim.state.Scene`: the static boxes and the drivable grid.
+    :param dt: the sub-step [s].
+    :param collision: int8 [E] in/out: first collision class of the control step.
+    :param min_ped: float64 [E] in/out: smallest pedestrian distance [m].
     """
+    pose, v, w, hl, hw = robot[:5]
+    ped_pos, ped_radius, ped_active = peds.pos, peds.radius, peds.active
+    cyc_pos, cyc_radius, cyc_active = cyc.pos, cyc.radius, cyc.active
+    veh_pos, veh_yaw, veh_active = veh.pos, veh.yaw, veh.active
+    veh_length, veh_width = veh.length, veh.width
+    static_box, static_active, drivable = scene.static_box, scene.static_active, scene.drivable
+    ox, oy, res = scene.ox, scene.oy, scene.res
     x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
     pose[e, 0] = x
     pose[e, 1] = y
@@ -484,15 +465,15 @@ def disc_free(
 
 
 @njit(cache=True)
-def pack_env(
-    e,
-    ped_pos, ped_radius, ped_active, ped_height,
-    cyc_pos, cyc_radius, cyc_active, cyc_height,
-    veh_pos, veh_yaw, veh_length, veh_width, veh_active, veh_height,
-    static_box, static_height, static_active,
-    discs, boxes,
-):  # fmt: skip
-    """Environment ``e``'s part of :func:`pack_primitives`."""
+def pack_env(e, peds, veh, cyc, scene, params, discs, boxes):
+    """Environment ``e``'s part of :func:`pack_primitives` (the same arguments, after
+    ``e``)."""
+    ped_pos, ped_radius, ped_active = peds.pos, peds.radius, peds.active
+    cyc_pos, cyc_radius, cyc_active = cyc.pos, cyc.radius, cyc.active
+    veh_pos, veh_yaw, veh_active = veh.pos, veh.yaw, veh.active
+    veh_length, veh_width = veh.length, veh.width
+    static_box, static_height, static_active = scene[:3]
+    ped_height, cyc_height, veh_height = params.ped_height, params.cyc_height, params.veh_height
     Mp = ped_active.shape[1]
     Mc = cyc_active.shape[1]
     Mv = veh_active.shape[1]
@@ -527,13 +508,7 @@ def pack_env(
 
 
 @njit(cache=True)
-def pack_primitives(
-    ped_pos, ped_radius, ped_active, ped_height,
-    cyc_pos, cyc_radius, cyc_active, cyc_height,
-    veh_pos, veh_yaw, veh_length, veh_width, veh_active, veh_height,
-    static_box, static_height, static_active,
-    discs, boxes,
-):  # fmt: skip
+def pack_primitives(peds, veh, cyc, scene, params, discs, boxes):
     """The sensor primitives (robot excluded) of every env, written in place.
 
     ``discs`` [E, Mp + Mc, 4] (x, y, r, h): pedestrians then cyclists; ``boxes``
@@ -541,30 +516,16 @@ def pack_primitives(
     inactive agent gets r = 0 (disc) or hl = hw = 0 (box); an inactive vehicle also
     h = 0. The same values as ``TrafficState.cyclist_discs`` / ``vehicle_boxes`` and
     the array code this replaces (World._pack_primitives), in one pass.
+
+    :param peds: :class:`~drlth.sim.state.Pedestrians`, ``veh``
+        :class:`~drlth.sim.state.Vehicles` and ``cyc`` :class:`~drlth.sim.state.Cyclists`.
+    :param scene: :class:`~drlth.sim.state.Scene`: the static boxes.
+    :param params: :class:`~drlth.sim.state.StepParams`: ``ped_height``, ``cyc_height``
+        and ``veh_height``.
+    :param discs: float32 [E, Mp + Mc, 4] out; ``boxes``: float32 [E, Mv + Ms, 6] out.
     """
-    for e in range(ped_active.shape[0]):
-        pack_env(
-            e,
-            ped_pos,
-            ped_radius,
-            ped_active,
-            ped_height,
-            cyc_pos,
-            cyc_radius,
-            cyc_active,
-            cyc_height,
-            veh_pos,
-            veh_yaw,
-            veh_length,
-            veh_width,
-            veh_active,
-            veh_height,
-            static_box,
-            static_height,
-            static_active,
-            discs,
-            boxes,
-        )
+    for e in range(peds.active.shape[0]):
+        pack_env(e, peds, veh, cyc, scene, params, discs, boxes)
 
 
 @njit(cache=True)

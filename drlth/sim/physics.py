@@ -72,22 +72,19 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
         :class:`~drlth.sim.sensors.rig.SensorArgs` (``SensorRig.kernel_args``).
     :param lo: the first env of the chunk; ``hi``: one past its last.
     """
-    # the groups' arrays as locals, as the stage functions take them
-    pose, v_cmd, w_cmd, hl, hw, rh = robot
-    ped_pos, ped_vel, ped_radius, ped_active, blocked = peds[:5]
-    goal, home, wander, standing, count, level = peds[5:]
-    v_pos, v_yaw, v_length, v_width, v_active = veh.pos, veh.yaw, veh.length, veh.width, veh.active
-    c_pos, c_radius, c_active = cyc.pos, cyc.radius, cyc.active
-    static_box, static_height, static_active, walkable, drivable, ox, oy, res = scene
-    n_sub, sub_dt, ped_height, goal_seed, goal_reach, walk_mode, cross_factor = params[:7]
-    env_seed, veh_height, cyc_height, vp, cp = params[7:]
+    # the fields the step itself reads, as locals (the stage functions take the groups)
+    pose, v_cmd = robot.pose, robot.v_cmd
+    hl, hw, rh = robot.half_length, robot.half_width, robot.height
+    ped_vel, blocked = peds.vel, peds.blocked
+    n_sub, sub_dt = params.n_sub, params.sub_dt
+    env_seed, vp, cp = params.env_seed, params.vp, params.cp
     discs, boxes, traffic_boxes, traffic_box_vel, collision, min_ped = buf
-    mp = ped_active.shape[1]
-    mv = v_pos.shape[1]
-    ms = static_active.shape[1]
+    mp = peds.active.shape[1]
+    mv = veh.pos.shape[1]
+    ms = scene.static_active.shape[1]
     ped_discs = discs[:, :mp]
     path, cand, src, near, blk, dec = traffic_scratch(
-        hi - lo, mv, c_pos.shape[1], traffic_boxes.shape[1], mp, vp, cp
+        hi - lo, mv, cyc.pos.shape[1], traffic_boxes.shape[1], mp, vp, cp
     )
     # The physics of the chunk's envs, then their sensors (rendering the envs one after
     # the other keeps the sensor tables in cache; interleaving physics and sensors per env
@@ -101,16 +98,8 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
         for i in range(mp):
             blocked[e, i] = False
         for _ in range(n_sub):
-            integrate_env(
-                e, ped_pos, ped_vel, ped_radius, ped_active, blocked, static_box,
-                static_active, walkable, ox, oy, res, sub_dt, level,
-            )  # fmt: skip
-            pack_env(
-                e, ped_pos, ped_radius, ped_active, ped_height,
-                c_pos, c_radius, c_active, cyc_height,
-                v_pos, v_yaw, v_length, v_width, v_active, veh_height,
-                static_box, static_height, static_active, discs, boxes,
-            )  # fmt: skip
+            integrate_env(e, peds, scene, sub_dt)
+            pack_env(e, peds, veh, cyc, scene, params, discs, boxes)
             traffic_boxes[e, 0, 0] = pose[e, 0]
             traffic_boxes[e, 0, 1] = pose[e, 1]
             traffic_boxes[e, 0, 2] = pose[e, 2]
@@ -123,22 +112,9 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
                 for k in range(6):
                     traffic_boxes[e, 1 + j, k] = boxes[e, mv + j, k]
             traffic_env(e, lanes, env_seed, sub_dt, veh, cyc, obst, vp, cp, scr)
-            robot_env(
-                e, pose, v_cmd, w_cmd, sub_dt, hl, hw,
-                ped_pos, ped_radius, ped_active, c_pos, c_radius, c_active,
-                v_pos, v_yaw, v_length, v_width, v_active, static_box, static_active,
-                drivable, ox, oy, res, collision, min_ped,
-            )  # fmt: skip
-        goals_env(
-            e, ped_pos, goal, home, wander, ped_active, standing, blocked, count, goal_seed,
-            walkable, ox, oy, res, goal_reach, level, walk_mode, cross_factor, ped_radius,
-        )  # fmt: skip
-        pack_env(
-            e, ped_pos, ped_radius, ped_active, ped_height,
-            c_pos, c_radius, c_active, cyc_height,
-            v_pos, v_yaw, v_length, v_width, v_active, veh_height,
-            static_box, static_height, static_active, discs, boxes,
-        )  # fmt: skip
+            robot_env(e, robot, peds, veh, cyc, scene, sub_dt, collision, min_ped)
+        goals_env(e, peds, scene, params)
+        pack_env(e, peds, veh, cyc, scene, params, discs, boxes)
     if sensor is not None:
         for e in range(lo, hi):
             observe_env(e, pose, discs, boxes, sensor)

@@ -1,5 +1,11 @@
 """Named groups of the arrays and parameters that the fused step kernel takes.
 
+:func:`~drlth.sim.physics.physics_step` passes them on, as they are, to its per-env
+stages: :func:`~drlth.sim.kernels.integrate_env`, :func:`~drlth.sim.kernels.pack_env`,
+:func:`~drlth.sim.kernels.robot_env`, :func:`~drlth.sim.kernels.goals_env` (which
+:class:`~drlth.sim.world.World` also calls with groups it builds from its arrays, as
+it does :func:`~drlth.sim.kernels.pack_primitives`) and the traffic's ``traffic_env``.
+
 Each group is a :class:`typing.NamedTuple`: Numba takes heterogeneous named tuples in
 nopython mode, with ``cache=True`` (a ``jitclass`` could not be cached), and a kernel
 reads a field by name (``peds.pos``) or unpacks the group in its
@@ -14,7 +20,10 @@ is serial now (:func:`drlth.sim.physics.run_chunks`), so nested groups compile:
 tables, the map), which its kernels take as they are.
 
 The fields keep the types the loose arguments had (Python floats are float64, ints
-int64), so the kernels compile to the same code and compute the same bits.
+int64), so the kernels compile to the same code and compute the same bits. ``World``
+builds each group in one place (``_ped_arrays``, ``_scene``, ``_step_params``;
+``TrafficState.vehicle_arrays``, ``cyclist_arrays``), so every caller of a kernel passes
+the same types and the kernel compiles once.
 
 Shapes: E environments, Mp pedestrians, Mv vehicles, Mc cyclists, Ms static obstacles
 per environment.

@@ -278,13 +278,9 @@ class World(EpisodeLayout):
     def _update_goals(self, envs: np.ndarray) -> None:
         """New goals for the pedestrians of ``envs`` that reached theirs or were blocked
         (the other environments are left alone)."""
+        peds, scene, params = self._ped_arrays(), self._scene(), self._step_params()
         for e in envs:
-            goals_env(
-                int(e), self.ped_pos, self.ped_goal, self.ped_home, self.ped_wander,
-                self.ped_active, self.ped_standing, self.ped_blocked, self.ped_goal_count,
-                self.seed, self.walkable, self.ox, self.oy, self.res, 0.5,
-                self.ped_level, self.walk_mode, self.scenario.cross_factor, self.ped_radius,
-            )  # fmt: skip
+            goals_env(int(e), peds, scene, params)
 
     def _crowd(self) -> OrcaStep | None:
         """This step's crowd velocities: set here by the crowd model (returns ``None``) or,
@@ -346,11 +342,8 @@ class World(EpisodeLayout):
         """Fill the sensor discs and boxes (robot excluded) from the state."""
         tr = self.traffic
         pack_primitives(
-            self.ped_pos, self.ped_radius, self.ped_active, self.config.ped_height,
-            tr.cyc_pos, tr.cyc_radius, tr.cyc_active, CYCLIST_HEIGHT,
-            tr.veh_pos, tr.veh_yaw, tr.veh_length, tr.veh_width, tr.veh_active, VEHICLE_HEIGHT,
-            self.static_box, self.static_height, self.static_active,
-            self.discs, self.boxes,
+            self._ped_arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(), self._scene(),
+            self._step_params(), self.discs, self.boxes,
         )  # fmt: skip
 
     def _ped_arrays(self) -> Pedestrians:
@@ -358,6 +351,21 @@ class World(EpisodeLayout):
             self.ped_pos, self.ped_vel, self.ped_radius, self.ped_active, self.ped_blocked,
             self.ped_goal, self.ped_home, self.ped_wander, self.ped_standing,
             self.ped_goal_count, self.ped_level,
+        )  # fmt: skip
+
+    def _scene(self) -> Scene:
+        return Scene(
+            self.static_box, self.static_height, self.static_active,
+            self.walkable, self.drivable, self.ox, self.oy, self.res,
+        )  # fmt: skip
+
+    def _step_params(self) -> StepParams:
+        """The step's parameters (every kernel that takes a ``StepParams`` gets one built
+        here: the same field types, so one compile of each)."""
+        return StepParams(
+            self.n_sub, self.sub_dt, self.config.ped_height, self.seed, 0.5, self.walk_mode,
+            self.scenario.cross_factor, self.traffic.env_seed, VEHICLE_HEIGHT, CYCLIST_HEIGHT,
+            self._vehicle_params, self._cyclist_params,
         )  # fmt: skip
 
     def _physics_groups(
@@ -373,21 +381,12 @@ class World(EpisodeLayout):
             self.robot_pose, v_cmd, w_cmd,
             0.5 * cfg.robot_length, 0.5 * cfg.robot_width, cfg.robot_height,
         )  # fmt: skip
-        scene = Scene(
-            self.static_box, self.static_height, self.static_active,
-            self.walkable, self.drivable, self.ox, self.oy, self.res,
-        )  # fmt: skip
-        params = StepParams(
-            self.n_sub, self.sub_dt, cfg.ped_height, self.seed, 0.5, self.walk_mode,
-            self.scenario.cross_factor, tr.env_seed, VEHICLE_HEIGHT, CYCLIST_HEIGHT,
-            self._vehicle_params, self._cyclist_params,
-        )  # fmt: skip
         buf = StepBuffers(
             self.discs, self.boxes, self._traffic_boxes, self._traffic_box_vel, collision, min_ped
         )
         return (
             robot, self._ped_arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(),
-            self.graph.arrays(), scene, params, buf,
+            self.graph.arrays(), self._scene(), self._step_params(), buf,
         )  # fmt: skip
 
     def step(self, action: np.ndarray, sense_into: tuple | None = None) -> StepOutcome:

@@ -35,16 +35,15 @@ def _reference_step(w, v_cmd, w_cmd):
     hl, hw = 0.5 * cfg.robot_length, 0.5 * cfg.robot_width
     collision = np.zeros(E, np.int8)
     min_ped = np.full(E, np.inf)
+    # the groups of the world's arrays, as the stage functions take them (views: in place)
+    robot, peds, veh, cyc, _, scene, params, _ = w._physics_groups(v_cmd, w_cmd, collision, min_ped)
     rb, rv = w._traffic_boxes[:, :1], w._traffic_box_vel[:, :1]
     Mp = w.ped_pos.shape[1]
     Mv = tr.veh_pos.shape[1]
     w.ped_blocked[:] = False
     for _ in range(w.n_sub):
         for e in range(E):
-            integrate_env(
-                e, w.ped_pos, w.ped_vel, w.ped_radius, w.ped_active, w.ped_blocked,
-                w.static_box, w.static_active, w.walkable, w.ox, w.oy, w.res, w.sub_dt, w.ped_level,
-            )  # fmt: skip
+            integrate_env(e, peds, scene, w.sub_dt)
         w._pack_primitives()
         rb[:, 0, 0:3] = w.robot_pose
         rb[:, 0, 3] = hl
@@ -59,19 +58,9 @@ def _reference_step(w, v_cmd, w_cmd):
             vehicle_params=w._vehicle_params, cyclist_params=w._cyclist_params,
         )  # fmt: skip
         for e in range(E):
-            robot_env(
-                e, w.robot_pose, v_cmd, w_cmd, w.sub_dt, hl, hw,
-                w.ped_pos, w.ped_radius, w.ped_active, tr.cyc_pos, tr.cyc_radius, tr.cyc_active,
-                tr.veh_pos, tr.veh_yaw, tr.veh_length, tr.veh_width, tr.veh_active,
-                w.static_box, w.static_active, w.drivable, w.ox, w.oy, w.res, collision,
-                min_ped,
-            )  # fmt: skip
+            robot_env(e, robot, peds, veh, cyc, scene, w.sub_dt, collision, min_ped)
     for e in range(E):
-        goals_env(
-            e, w.ped_pos, w.ped_goal, w.ped_home, w.ped_wander, w.ped_active, w.ped_standing,
-            w.ped_blocked, w.ped_goal_count, w.seed, w.walkable, w.ox, w.oy, w.res, 0.5,
-            w.ped_level, w.walk_mode, w.scenario.cross_factor, w.ped_radius,
-        )  # fmt: skip
+        goals_env(e, peds, scene, params)
     w._pack_primitives()
     w.steps += 1
     out = w.sensors.allocate(E)
