@@ -46,7 +46,7 @@ def mirror_batch(batch: dict[str, np.ndarray], flip: np.ndarray) -> dict[str, np
         return batch
     n_frames = batch["fpv"].shape[0]
     n_samples = batch["goal"].shape[0]
-    if C == 0 or n_frames % C or n_samples % C:
+    if n_frames % C or n_samples % C:
         raise ValueError(
             f"mirror_batch: {C} chunks do not divide {n_frames} frames and {n_samples} samples"
         )

@@ -149,13 +149,8 @@ def run_chunks(args: tuple, n_env: int, n_threads: int) -> None:
     ``n_threads`` chunks of consecutive envs (clamped to 1..``n_env``): the first on the
     calling thread, each other on a worker thread. The kernel releases the GIL, so the
     chunks run side by side; every chunk has finished when this returns, and the first
-    exception raised by any chunk is raised again here.
-
-    One serial kernel called per chunk, rather than a ``prange`` over the chunks, because
-    Numba's parallel loop compiles the whole step twice more (its gufunc and the caller
-    each link and generate code for every callee): on an empty cache the parallel
-    ``physics_step`` took 30.7 s of its own compile against 5.7 s for this one
-    (docs/ARCHITECTURE.md).
+    exception raised by any chunk is raised again here (why threads and not ``prange``:
+    the module docstring).
     """
     n = max(1, min(int(n_threads), n_env))
     if n == 1:
