@@ -56,33 +56,28 @@ def wrap_angle(a: float) -> float:
 
 
 @njit(cache=True)
-def robot_collision(
-    pose: np.ndarray,  # [3] x, y, yaw
-    hl: float,
-    hw: float,
-    ped_pos: np.ndarray,  # [Mp, 2]
-    ped_radius: np.ndarray,  # [Mp]
-    ped_active: np.ndarray,  # [Mp]
-    cyc_pos: np.ndarray,  # [Mc, 2]
-    cyc_radius: np.ndarray,  # [Mc]
-    cyc_active: np.ndarray,  # [Mc]
-    veh_pos: np.ndarray,  # [Mv, 2] box centres
-    veh_yaw: np.ndarray,  # [Mv]
-    veh_length: np.ndarray,  # [Mv]
-    veh_width: np.ndarray,  # [Mv]
-    veh_active: np.ndarray,  # [Mv]
-    static_box: np.ndarray,  # [Ms, 5] cx, cy, yaw, hl, hw
-    static_active: np.ndarray,  # [Ms]
-    drivable: np.ndarray,  # [Y, X] uint8
-    ox: float,
-    oy: float,
-    res: float,
-):
-    """Collision class of the robot box at ``pose`` and its distance to the nearest pedestrian.
+def robot_collision(e, robot, peds, veh, cyc, scene):
+    """Collision class of the robot box of environment ``e`` at its pose and its distance
+    to the nearest pedestrian.
 
     Precedence when several overlap: pedestrian, cyclist, vehicle, static, off-road.
     Returns ``(class_code, min_ped_dist)``; min_ped_dist is inf without pedestrians.
+
+    :param e: the environment.
+    :param robot: :class:`~drlth.sim.state.Robot`: the pose and the box's half length and
+        width.
+    :param peds: :class:`~drlth.sim.state.Pedestrians`, ``veh``
+        :class:`~drlth.sim.state.Vehicles` and ``cyc`` :class:`~drlth.sim.state.Cyclists`:
+        what the robot may hit.
+    :param scene: :class:`~drlth.sim.state.Scene`: the static boxes and the drivable grid.
     """
+    pose, hl, hw = robot.pose[e], robot.half_length, robot.half_width
+    ped_pos, ped_radius, ped_active = peds.pos[e], peds.radius[e], peds.active[e]
+    cyc_pos, cyc_radius, cyc_active = cyc.pos[e], cyc.radius[e], cyc.active[e]
+    veh_pos, veh_yaw, veh_active = veh.pos[e], veh.yaw[e], veh.active[e]
+    veh_length, veh_width = veh.length[e], veh.width[e]
+    static_box, static_active = scene.static_box[e], scene.static_active[e]
+    drivable, ox, oy, res = scene.drivable, scene.ox, scene.oy, scene.res
     x, y, yaw = pose[0], pose[1], pose[2]
     hit = NO_COLLISION
     dmin = np.inf
@@ -401,25 +396,12 @@ def robot_env(e, robot, peds, veh, cyc, scene, dt: float, collision, min_ped) ->
     :param collision: int8 [E] in/out: first collision class of the control step.
     :param min_ped: float64 [E] in/out: smallest pedestrian distance [m].
     """
-    pose, v, w, hl, hw = robot[:5]
-    ped_pos, ped_radius, ped_active = peds.pos, peds.radius, peds.active
-    cyc_pos, cyc_radius, cyc_active = cyc.pos, cyc.radius, cyc.active
-    veh_pos, veh_yaw, veh_active = veh.pos, veh.yaw, veh.active
-    veh_length, veh_width = veh.length, veh.width
-    static_box, static_active, drivable = scene.static_box, scene.static_active, scene.drivable
-    ox, oy, res = scene.ox, scene.oy, scene.res
+    pose, v, w = robot[:3]
     x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
     pose[e, 0] = x
     pose[e, 1] = y
     pose[e, 2] = wrap_angle(yaw)
-    code, dmin = robot_collision(
-        pose[e], hl, hw,
-        ped_pos[e], ped_radius[e], ped_active[e],
-        cyc_pos[e], cyc_radius[e], cyc_active[e],
-        veh_pos[e], veh_yaw[e], veh_length[e], veh_width[e], veh_active[e],
-        static_box[e], static_active[e],
-        drivable, ox, oy, res,
-    )  # fmt: skip
+    code, dmin = robot_collision(e, robot, peds, veh, cyc, scene)
     if collision[e] == NO_COLLISION:
         collision[e] = code
     if dmin < min_ped[e]:
