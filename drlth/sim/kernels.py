@@ -202,11 +202,10 @@ def goals_env(e, peds, scene, params) -> None:
     :param params: :class:`~drlth.sim.state.StepParams`: ``goal_seed``, ``goal_reach``,
         ``walk_mode``, ``cross_factor``.
     """
-    ped_pos, ped_radius, ped_active, blocked = peds.pos, peds.radius, peds.active, peds.blocked
-    ped_goal, ped_home, ped_wander, ped_standing, goal_count, ped_level = peds[5:]
+    ped_pos, ped_active, blocked = peds.pos, peds.active, peds.blocked
+    ped_goal, ped_home, ped_wander, ped_standing, goal_count = peds[5:10]
     walkable, ox, oy, res = scene.walkable, scene.ox, scene.oy, scene.res
-    seeds, reach = params.goal_seed, params.goal_reach
-    walk_mode, cross_factor = params.walk_mode, params.cross_factor
+    seeds, reach, walk_mode = params.goal_seed, params.goal_reach, params.walk_mode
     M = ped_active.shape[1]
     for i in range(M):
         if not ped_active[e, i] or ped_standing[e, i]:
@@ -216,10 +215,7 @@ def goals_env(e, peds, scene, params) -> None:
         if dx * dx + dy * dy > reach * reach and not blocked[e, i]:
             continue
         if walk_mode == 1:
-            sidewalk_goal(
-                e, i, ped_pos, ped_goal, ped_home, ped_wander, goal_count, seeds, walkable,
-                ox, oy, res, ped_level, cross_factor, ped_radius[e, i],
-            )  # fmt: skip
+            sidewalk_goal(e, i, peds, scene, params)
             continue
         gx = ped_home[e, i, 0]
         gy = ped_home[e, i, 1]
@@ -276,18 +272,16 @@ def _segment_levels(x0, y0, x1, y1, levels, ox, oy, res, perm):
 
 
 @njit(cache=True)
-def sidewalk_goal(
-    e, i, ped_pos, ped_goal, ped_home, ped_wander, goal_count, seeds, levels,
-    ox, oy, res, ped_level, cross_factor, radius,
-):  # fmt: skip
-    """The CARLA-like walker's next leg (:mod:`drlth.sim.walkers`).
+def sidewalk_goal(e, i, peds, scene, params):
+    """The CARLA-like walker's next leg (:mod:`drlth.sim.walkers`): pedestrian ``i`` of
+    environment ``e``.
 
-    The goal is uniform in the disc of radius ``ped_wander`` around home, on a cell no
+    The goal is uniform in the disc of radius ``peds.wander`` around home, on a cell no
     higher than the home's walk level (a sidewalk walker's goals are on sidewalks; a
     walker homed on the road, where a town had no other room, keeps the road's), and
     the straight leg to it stays on sidewalks, shoulders and crosswalks (levels 1-3; so
     the road is crossed only at the crossings in front of junctions). With probability
-    ``cross_factor`` the leg is a crossing between crossings instead: the goal is drawn
+    ``params.cross_factor`` the leg is a crossing between crossings instead: the goal is drawn
     within twice that radius, its straight line must run over road cells (level 4) in
     one stretch of at most ``WALK_MAX_CROSSING_M``, the pedestrian may enter them until
     the next leg, and the goal becomes its home (it lives on the other side now). A
@@ -295,7 +289,16 @@ def sidewalk_goal(
     keeps that permission, for a leg that leaves the road for good. Up to 16 draws for
     a crossing, then 16 for an ordinary leg; when none fits, the goal is the current
     position (a new draw at the next step).
+
+    :param peds: :class:`~drlth.sim.state.Pedestrians`: ``goal``, ``home``, ``goal_count``
+        (the hash RNG's counter) and ``level`` (the new leg's walk permission) in/out.
+    :param scene: :class:`~drlth.sim.state.Scene`: the walk levels and the grid.
+    :param params: :class:`~drlth.sim.state.StepParams`: ``goal_seed``, ``cross_factor``.
     """
+    ped_pos, ped_goal, ped_home, ped_wander = peds.pos, peds.goal, peds.home, peds.wander
+    goal_count, ped_level, radius = peds.goal_count, peds.level, peds.radius[e, i]
+    levels, ox, oy, res = scene.walkable, scene.ox, scene.oy, scene.res
+    seeds, cross_factor = params.goal_seed, params.cross_factor
     px = ped_pos[e, i, 0]
     py = ped_pos[e, i, 1]
     hx = ped_home[e, i, 0]
