@@ -8,6 +8,7 @@ box primitives the sensors and the traffic models see. All batched over E.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -411,25 +412,34 @@ def robot_env(e, robot, peds, veh, cyc, scene, dt: float, collision, min_ped) ->
         min_ped[e] = dmin
 
 
+class SpawnArea(NamedTuple):
+    """Where the pedestrians of one environment may spawn, and what they keep clear of
+    (built by :meth:`EpisodeLayout._place_pedestrians
+    <drlth.sim.layout.EpisodeLayout._place_pedestrians>`), read only."""
+
+    walkable: np.ndarray  #: uint8 [Y, X] walk levels (:mod:`drlth.sim.walkers`)
+    ox: float  #: grid origin x [m]
+    oy: float  #: grid origin y [m]
+    res: float  #: grid cell size [m]
+    statics: np.ndarray  #: float32 [Ms, 5] the active static boxes: cx, cy, yaw, hl, hw
+    veh_pos: np.ndarray  #: float32 [Mv, 2] [m]
+    veh_active: np.ndarray  #: bool [Mv]
+
+
 @njit(cache=True)
 def disc_free(
     px: float,
     py: float,
     r: float,
-    walkable: np.ndarray,  # [Y, X] uint8
-    ox: float,
-    oy: float,
-    res: float,
-    statics: np.ndarray,  # [Ms, 5] float32 active static boxes
+    area,  # SpawnArea
     placed: np.ndarray,  # [M, 3] float64 x, y, r of the pedestrians placed so far
     n_placed: int,
-    veh_pos: np.ndarray,  # [Mv, 2] float32
-    veh_active: np.ndarray,  # [Mv] bool
     perm: int = 255,  # largest walk level of the spot (1: sidewalk only; default: any)
 ) -> bool:
-    """True when a new pedestrian disc may spawn at (px, py): on walkable ground (walk
-    levels 1..``perm``), clear of the static boxes (0.1 m), the pedestrians placed so far
-    (0.1 m) and the vehicles (3 m)."""
+    """True when a new pedestrian disc may spawn at (px, py) in ``area`` (a
+    :class:`SpawnArea`): on walkable ground (walk levels 1..``perm``), clear of the static
+    boxes (0.1 m), the pedestrians placed so far (0.1 m) and the vehicles (3 m)."""
+    walkable, ox, oy, res, statics, veh_pos, veh_active = area
     if not disc_walkable(px, py, r, walkable, ox, oy, res, perm):
         return False
     for j in range(statics.shape[0]):

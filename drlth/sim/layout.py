@@ -17,7 +17,7 @@ from numba import njit
 
 from drlth.errors import SpawnError
 from drlth.sim.crowd import build_obstacles
-from drlth.sim.kernels import disc_free
+from drlth.sim.kernels import SpawnArea, disc_free
 from drlth.sim.scenario import (
     DENSITY_SEGMENT_LENGTH_M,
     DENSITY_SEGMENT_WIDTH_M,
@@ -152,7 +152,9 @@ class EpisodeLayout:
         placed = np.zeros((M, 3), np.float64)  # x, y, r of the pedestrians placed so far
         statics = np.ascontiguousarray(self.static_box[e, self.static_active[e]])
         tr = self.traffic
-        veh_pos, veh_active = tr.veh_pos[e], tr.veh_active[e]
+        area = SpawnArea(
+            self.walkable, self.ox, self.oy, self.res, statics, tr.veh_pos[e], tr.veh_active[e]
+        )
         seg_lo = min(10.0, max(0.0, route.length - DENSITY_SEGMENT_LENGTH_M))
         density = sc.density is not None
         if density:
@@ -160,7 +162,6 @@ class EpisodeLayout:
             if half_lane is None:
                 half_lane = self._half_lane = 0.5 * float(np.median(self.town.lane_width))
         clearance = cfg.spawn_clearance_m
-        walkable, ox, oy, res = self.walkable, self.ox, self.oy, self.res
         sidewalk = self.walk_mode == CROWD_MODES["sidewalk"] and not density
         perm_home = WALK_SIDEWALK if sidewalk else PERM_ROAD
         perm_fallback = WALK_SHOULDER if sidewalk else PERM_ROAD
@@ -176,8 +177,8 @@ class EpisodeLayout:
             rng, M, n_route, density, seg_lo, half_lane if density else 0.0,
             pts, normals, s0, s1, clearance, r_lo, r_hi - r_lo, v_lo, v_hi - v_lo,
             sc.ped_standing_fraction, sc.ped_ignore_robot_fraction, min(n_pts - 1, 12),
-            walkable, ox, oy, res, statics, veh_pos, veh_active, cfg.max_spawn_attempts,
-            placed, standing, vpref, ignore, perm_home, perm_fallback, float(band),
+            area, cfg.max_spawn_attempts, placed, standing, vpref, ignore, perm_home,
+            perm_fallback, float(band),
         )  # fmt: skip
         if failed >= 0:
             raise SpawnError(
@@ -216,13 +217,13 @@ def _discs(head, xy, r) -> np.ndarray:
 @njit(cache=True)
 def _place_pedestrian_spots(
     rng, M, n_route, density, seg_lo, half_lane, pts, normals, s0, s1, clearance,
-    r_lo, r_span, v_lo, v_span, f_stand, f_ignore, k_lo,
-    walkable, ox, oy, res, statics, veh_pos, veh_active, max_attempts,
+    r_lo, r_span, v_lo, v_span, f_stand, f_ignore, k_lo, area, max_attempts,
     placed, standing, vpref, ignore, perm, perm_fallback, band,
 ):  # fmt: skip
     """Draw and place the M pedestrians of a new episode from ``rng`` (a NumPy Generator:
     Numba's draws are NumPy's, from the same state). Per pedestrian: its radius, then
-    spots until one is free (``_ped_spot_free``, on walk levels 1..``perm``; when
+    spots until one is free (``_ped_spot_free`` in ``area``, a
+    :class:`~drlth.sim.kernels.SpawnArea`, on walk levels 1..``perm``; when
     ``perm_fallback`` differs, ``max_attempts`` more on levels 1..``perm_fallback``, then
     ``max_attempts`` more anywhere walkable): on the
     density segment, across the route within ``band`` metres of it (the first
@@ -263,8 +264,8 @@ def _place_pedestrian_spots(
                 a = 3.0 + 17.0 * rng.random()
                 on_normal = False
             if _ped_spot_free(
-                k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
-                walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active, pm,
+                k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r, area, placed, i,
+                pm,
             ):  # fmt: skip
                 ok = True
                 break
@@ -279,12 +280,12 @@ def _place_pedestrian_spots(
 
 @njit(cache=True)
 def _ped_spot_free(
-    k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r,
-    walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active, perm,
+    k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r, area, placed, i, perm,
 ):  # fmt: skip
     """Whether pedestrian i of radius r fits at pts[k] + a * (bx, by) (with (bx, by) the
-    route normal at k when ``on_normal``): outside the robot's start clearance and free
-    (:func:`~drlth.sim.kernels.disc_free`). On success the spot goes into ``placed[i]``."""
+    route normal at k when ``on_normal``): outside the robot's start clearance and free in
+    ``area`` (:func:`~drlth.sim.kernels.disc_free`). On success the spot goes into
+    ``placed[i]``."""
     if on_normal:
         bx = normals[k, 0]
         by = normals[k, 1]
@@ -292,9 +293,7 @@ def _ped_spot_free(
     p1 = pts[k, 1] + a * by
     if math.hypot(p0 - s0, p1 - s1) < clearance:
         return False
-    if not disc_free(
-        p0, p1, r, walkable, ox, oy, res, statics, placed, i, veh_pos, veh_active, perm
-    ):
+    if not disc_free(p0, p1, r, area, placed, i, perm):
         return False
     placed[i, 0] = p0
     placed[i, 1] = p1

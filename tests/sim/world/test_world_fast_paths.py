@@ -6,7 +6,7 @@ import numpy as np
 
 from drlth.envs import make_vec
 from drlth.sim.geometry import disc_allowed, disc_box_distance
-from drlth.sim.kernels import disc_free
+from drlth.sim.kernels import SpawnArea, disc_free
 from drlth.sim.traffic.static import _box_cells_ok
 
 
@@ -57,15 +57,13 @@ def test_disc_free_kernel_equals_the_python_reference():
     )
     veh_pos = rng.uniform(0, 15, (4, 2)).astype(np.float32)
     veh_active = np.array([True, False, True, True])
+    area = SpawnArea(walkable, ox, oy, res, statics, veh_pos, veh_active)
     outcomes = set()
     for i in range(3000):
         p = rng.uniform([-3.0, 0.0], [16.0, 16.0])
         r = float(rng.uniform(0.25, 0.35))
         n = i % 21
-        got = disc_free(
-            float(p[0]), float(p[1]), r, walkable, ox, oy, res, statics, placed, n, veh_pos,
-            veh_active,
-        )  # fmt: skip
+        got = disc_free(float(p[0]), float(p[1]), r, area, placed, n)
         prior = [tuple(q) for q in placed[:n]]
         ref = _disc_free_reference(p, r, walkable, ox, oy, res, statics, prior, veh_pos, veh_active)
         assert got == ref
@@ -142,6 +140,7 @@ def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
     s0, s1 = (float(v) for v in pts[0])
     statics = np.ascontiguousarray(w.static_box[0, w.static_active[0]])
     veh_pos, veh_active = w.traffic.veh_pos[0], w.traffic.veh_active[0]
+    area = SpawnArea(w.walkable, w.ox, w.oy, w.res, statics, veh_pos, veh_active)
     rng = np.random.default_rng(3)
     placed = np.zeros((40, 3))
     n = 0
@@ -161,11 +160,11 @@ def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
             p0, p1 = ptl[k][0] + float(a * bx), ptl[k][1] + float(a * by)
             on_normal = False
         want = np.hypot(p0 - s0, p1 - s1) >= w.config.spawn_clearance_m and disc_free(
-            p0, p1, r, w.walkable, w.ox, w.oy, w.res, statics, placed, n, veh_pos, veh_active
+            p0, p1, r, area, placed, n
         )
         got = _ped_spot_free(
             k, a, bx, by, on_normal, pts, normals, s0, s1, w.config.spawn_clearance_m, r,
-            w.walkable, w.ox, w.oy, w.res, statics, placed, n, veh_pos, veh_active, 255,
+            area, placed, n, 255,
         )  # fmt: skip
         assert got == want
         outcomes[int(got)] += 1
