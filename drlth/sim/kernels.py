@@ -523,25 +523,44 @@ def pack_primitives(peds, veh, cyc, scene, params, discs, boxes):
         pack_env(e, peds, veh, cyc, scene, params, discs, boxes)
 
 
+class Subgoals(NamedTuple):
+    """The robots' routes as subgoals (``World``'s ``subgoals``, ``subgoal_index`` and
+    ``n_subgoals``)."""
+
+    points: np.ndarray  #: float64 [E, G, 2] [m]
+    index: np.ndarray  #: int64 [E] the current target, in/out
+    count: np.ndarray  #: int64 [E] subgoals of each route (the rest of G is padding)
+
+
+class HeadingGrid(NamedTuple):
+    """The lane direction under each map cell (``World.lane_heading``), read only."""
+
+    heading: np.ndarray  #: float32 [Y, X] [rad], NaN off the lanes
+    ox: float  #: grid origin x [m]
+    oy: float  #: grid origin y [m]
+    res: float  #: grid cell size [m]
+
+
+class RouteOutcome(NamedTuple):
+    """What :func:`route_progress` writes, per env [E] (out)."""
+
+    d_target: np.ndarray  #: float64 [E] distance to the step's target [m]
+    switched: np.ndarray  #: bool [E] the next subgoal became the target
+    d_new: np.ndarray  #: float64 [E] distance to the new target [m]
+    success: np.ndarray  #: bool [E] the final goal was reached without a collision
+    wrong_way: np.ndarray  #: bool [E] heading against the lane direction
+
+
 @njit(cache=True)
 def route_progress(
     pose: np.ndarray,  # [E, 3] float64
-    subgoals: np.ndarray,  # [E, G, 2] float64
-    subgoal_index: np.ndarray,  # [E] int64 in/out
-    n_subgoals: np.ndarray,  # [E] int64
+    route,  # Subgoals
     collision: np.ndarray,  # [E] int8
     goal_reach: float,
     subgoal_reach: float,
     subgoal_pass: float,
-    lane_heading: np.ndarray,  # [Y, X] float32, NaN off the lanes
-    ox: float,
-    oy: float,
-    res: float,
-    d_target: np.ndarray,  # [E] float64 out
-    switched: np.ndarray,  # [E] bool out
-    d_new: np.ndarray,  # [E] float64 out
-    success: np.ndarray,  # [E] bool out
-    wrong_way: np.ndarray,  # [E] bool out
+    lanes,  # HeadingGrid
+    out,  # RouteOutcome
 ) -> None:
     """The route bookkeeping at the end of a control step, per env.
 
@@ -549,10 +568,16 @@ def route_progress(
     without a collision); a switch to the next subgoal within ``subgoal_reach``, or within
     ``subgoal_pass`` once the robot has passed it (its offset from the subgoal points along
     the route's next leg; ``subgoal_pass`` <= ``subgoal_reach`` turns this off), with
-    ``subgoal_index`` advanced, and the distance to the new target; and whether the
+    ``route.index`` advanced, and the distance to the new target; and whether the
     robot heads more than 90 deg away from the lane direction under it (as
     ``World.wrong_way``). The same values as the array code of ``World.step``.
+
+    :param route: :class:`Subgoals`; ``lanes``: :class:`HeadingGrid`; ``out``:
+        :class:`RouteOutcome`.
     """
+    subgoals, subgoal_index, n_subgoals = route
+    lane_heading, ox, oy, res = lanes
+    d_target, switched, d_new, success, wrong_way = out
     ny, nx = lane_heading.shape
     for e in range(pose.shape[0]):
         x = pose[e, 0]

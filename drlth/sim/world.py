@@ -32,7 +32,15 @@ from drlth.sim import kernel_cache
 from drlth.sim.crowd import build_obstacles, get_crowd_model
 from drlth.sim.crowd.orca import CrowdInputs, OrcaStep, orca_velocities
 from drlth.sim.geometry import COLLISION_CLASSES
-from drlth.sim.kernels import goals_env, pack_primitives, preferred_velocities, route_progress
+from drlth.sim.kernels import (
+    HeadingGrid,
+    RouteOutcome,
+    Subgoals,
+    goals_env,
+    pack_primitives,
+    preferred_velocities,
+    route_progress,
+)
 from drlth.sim.layout import WEATHERS, EpisodeLayout
 from drlth.sim.physics import run_chunks
 from drlth.sim.scenario import Route, ScenarioConfig
@@ -423,26 +431,16 @@ class World(EpisodeLayout):
             E,
             numba.get_num_threads(),
         )
-        d_target = np.empty(E)
-        d_new = np.empty(E)
-        switched = np.empty(E, bool)
-        success = np.empty(E, bool)
-        wrong_way = np.empty(E, bool)
-        route_progress(
-            self.robot_pose, self.subgoals, self.subgoal_index, self.n_subgoals, collision,
-            cfg.goal_reach_m, cfg.subgoal_reach_m, cfg.subgoal_pass_m, self.lane_heading,
-            self.ox, self.oy, self.res, d_target, switched, d_new, success, wrong_way,
-        )  # fmt: skip
-        return StepOutcome(
-            collision=collision,
-            min_ped_dist=min_ped,
-            d_target=d_target,
-            switched=switched,
-            d_target_new=d_new,
-            success=success,
-            wrong_way=wrong_way,
-            u=u,
+        progress = RouteOutcome(
+            np.empty(E), np.empty(E, bool), np.empty(E), np.empty(E, bool), np.empty(E, bool)
         )
+        route_progress(
+            self.robot_pose, Subgoals(self.subgoals, self.subgoal_index, self.n_subgoals),
+            collision, cfg.goal_reach_m, cfg.subgoal_reach_m, cfg.subgoal_pass_m,
+            HeadingGrid(self.lane_heading, self.ox, self.oy, self.res), progress,
+        )  # fmt: skip
+        # RouteOutcome's fields are StepOutcome's d_target .. wrong_way, in its order
+        return StepOutcome(collision, min_ped, *progress, u=u)
 
     # ------------------------------------------------------------------ queries
 

@@ -307,7 +307,7 @@ def _route_progress_reference(
 
 
 def test_route_progress_kernel_equals_the_array_code_and_world_wrong_way():
-    from drlth.sim.kernels import route_progress
+    from drlth.sim.kernels import HeadingGrid, RouteOutcome, Subgoals, route_progress
 
     env = make_vec("DRLTH/Town02-Task2-v0", 40, history=1)
     env.reset(seed=3)
@@ -333,10 +333,12 @@ def test_route_progress_kernel_equals_the_array_code_and_world_wrong_way():
             w.robot_pose, w.subgoals, idx, w.n_subgoals, collision, 1.5, 2.0
         )
         ref_wrong = w.wrong_way()
-        out = [np.empty(E), np.empty(E, bool), np.empty(E), np.empty(E, bool), np.empty(E, bool)]
+        out = RouteOutcome(
+            np.empty(E), np.empty(E, bool), np.empty(E), np.empty(E, bool), np.empty(E, bool)
+        )
         route_progress(
-            w.robot_pose, w.subgoals, w.subgoal_index, w.n_subgoals, collision, 1.5, 2.0,
-            sub_pass, w.lane_heading, w.ox, w.oy, w.res, *out,
+            w.robot_pose, Subgoals(w.subgoals, w.subgoal_index, w.n_subgoals), collision, 1.5,
+            2.0, sub_pass, HeadingGrid(w.lane_heading, w.ox, w.oy, w.res), out,
         )  # fmt: skip
         for got, want in zip(out[:4], ref[:4]):
             np.testing.assert_array_equal(got, want)
@@ -350,6 +352,18 @@ def test_route_progress_kernel_equals_the_array_code_and_world_wrong_way():
             (ref[1] & ~no_pass[1]).any(),  # switched by the pass rule only
         ]
     assert seen.all()
+
+
+def test_route_outcome_fields_are_step_outcomes_in_its_order():
+    # World.step passes a RouteOutcome on as StepOutcome(collision, min_ped, *progress, u=u)
+    from dataclasses import fields
+
+    from drlth.sim.kernels import RouteOutcome
+    from drlth.sim.world import StepOutcome
+
+    names = [f.name for f in fields(StepOutcome)]
+    assert names[2:7] == ["d_target", "switched", "d_target_new", "success", "wrong_way"]
+    assert RouteOutcome._fields == ("d_target", "switched", "d_new", "success", "wrong_way")
 
 
 def test_uniform_as_low_plus_span_times_random_is_generator_uniform():
