@@ -36,7 +36,7 @@ from numba import njit
 
 from drlth.sim.sensors.lidar import slab_2d
 from drlth.sim.sensors.noise import draw, stream_key
-from drlth.sim.sensors.raster import mark_free_ground, trace_occluders, trace_occluders4
+from drlth.sim.sensors.raster import Ray, mark_free_ground, trace_occluders, trace_occluders4
 
 # random streams: int64 values, not literals (one compile of stream_key for all streams)
 STREAM_CAM_MISS = np.int64(1)
@@ -195,10 +195,10 @@ def fpv_render(pose, discs, boxes, tab, grid, occ, cells, out):
     for k in range(0, n4, 4):  # 4 rays at a time in lockstep (see trace_occluders4)
         t0, t1, t2, t3 = trace_occluders4(
             gx0, gy0,
-            c * ray_c[k] - s * ray_s[k], s * ray_c[k] + c * ray_s[k], tmax,
-            c * ray_c[k + 1] - s * ray_s[k + 1], s * ray_c[k + 1] + c * ray_s[k + 1], tmax,
-            c * ray_c[k + 2] - s * ray_s[k + 2], s * ray_c[k + 2] + c * ray_s[k + 2], tmax,
-            c * ray_c[k + 3] - s * ray_s[k + 3], s * ray_c[k + 3] + c * ray_s[k + 3], tmax,
+            Ray(c * ray_c[k] - s * ray_s[k], s * ray_c[k] + c * ray_s[k], tmax),
+            Ray(c * ray_c[k + 1] - s * ray_s[k + 1], s * ray_c[k + 1] + c * ray_s[k + 1], tmax),
+            Ray(c * ray_c[k + 2] - s * ray_s[k + 2], s * ray_c[k + 2] + c * ray_s[k + 2], tmax),
+            Ray(c * ray_c[k + 3] - s * ray_s[k + 3], s * ray_c[k + 3] + c * ray_s[k + 3], tmax),
             clear,
         )  # fmt: skip
         occ[k] = t0 * res

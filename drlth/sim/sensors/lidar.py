@@ -19,7 +19,7 @@ from numba import njit
 
 from drlth.sim.sensors.config import P_DROPOUT, P_SPUR_MAX, P_SPUR_MIN, P_SPURIOUS
 from drlth.sim.sensors.noise import draw, stream_key
-from drlth.sim.sensors.raster import trace_occluders, trace_occluders4
+from drlth.sim.sensors.raster import Ray, trace_occluders, trace_occluders4
 
 _TWO_PI = 2.0 * math.pi
 
@@ -192,10 +192,10 @@ def lidar_scan(pose, discs, boxes, beams, grid, out):
         m3 = out[k + 3] / res
         t0, t1, t2, t3 = trace_occluders4(
             gx, gy,
-            c * dir_c[k] - s * dir_s[k], s * dir_c[k] + c * dir_s[k], m0,
-            c * dir_c[k + 1] - s * dir_s[k + 1], s * dir_c[k + 1] + c * dir_s[k + 1], m1,
-            c * dir_c[k + 2] - s * dir_s[k + 2], s * dir_c[k + 2] + c * dir_s[k + 2], m2,
-            c * dir_c[k + 3] - s * dir_s[k + 3], s * dir_c[k + 3] + c * dir_s[k + 3], m3,
+            Ray(c * dir_c[k] - s * dir_s[k], s * dir_c[k] + c * dir_s[k], m0),
+            Ray(c * dir_c[k + 1] - s * dir_s[k + 1], s * dir_c[k + 1] + c * dir_s[k + 1], m1),
+            Ray(c * dir_c[k + 2] - s * dir_s[k + 2], s * dir_c[k + 2] + c * dir_s[k + 2], m2),
+            Ray(c * dir_c[k + 3] - s * dir_s[k + 3], s * dir_c[k + 3] + c * dir_s[k + 3], m3),
             clear,
         )  # fmt: skip
         # a beam with tmax <= 0 returns tmax: never written, as it is never traced alone

@@ -187,12 +187,25 @@ def trace_occluders(px, py, dx, dy, tmax, clear):
     return tmax
 
 
+class Ray(NamedTuple):
+    """One ray of :func:`trace_occluders4` from the shared origin."""
+
+    dx: float
+    """float64 x of the unit direction (world frame)"""
+    dy: float
+    """float64 y of the unit direction"""
+    tmax: float
+    """float64 [cells] stop there"""
+
+
 @njit(cache=True, inline="always")
-def _trace_step(px, py, dx, dy, tmax, clear, t, ix, iy):
-    """One pass of the loop of :func:`trace_occluders`: returns (t, ix, iy, done).
+def _trace_step(px, py, ray, clear, t, ix, iy):
+    """One pass of the loop of :func:`trace_occluders` along ``ray`` (a :class:`Ray`):
+    returns (t, ix, iy, done).
 
     When done, ``t`` is what :func:`trace_occluders` returns.
     """
+    dx, dy, tmax = ray
     ny, nx = clear.shape
     if not (t < tmax):
         return tmax, ix, iy, True
@@ -224,9 +237,9 @@ def _trace_step(px, py, dx, dy, tmax, clear, t, ix, iy):
 
 
 @njit(cache=True)
-def trace_occluders4(px, py, dx0, dy0, m0, dx1, dy1, m1, dx2, dy2, m2, dx3, dy3, m3, clear):
-    """:func:`trace_occluders` of 4 rays from one origin (direction ``dx_i, dy_i``, limit
-    ``m_i``), traced in lockstep: returns the 4 results.
+def trace_occluders4(px, py, ray0, ray1, ray2, ray3, clear):
+    """:func:`trace_occluders` of 4 rays from one origin (each a :class:`Ray`: direction
+    and limit), traced in lockstep: returns the 4 results.
 
     The rays' chains of dependent lookups interleave, so 4 rays take little longer
     than 1; each result equals :func:`trace_occluders` exactly (the same steps per ray).
@@ -239,13 +252,13 @@ def trace_occluders4(px, py, dx0, dy0, m0, dx1, dy1, m1, dx2, dy2, m2, dx3, dy3,
     d0 = d1 = d2 = d3 = False
     while not (d0 and d1 and d2 and d3):
         if not d0:
-            t0, x0, y0, d0 = _trace_step(px, py, dx0, dy0, m0, clear, t0, x0, y0)
+            t0, x0, y0, d0 = _trace_step(px, py, ray0, clear, t0, x0, y0)
         if not d1:
-            t1, x1, y1, d1 = _trace_step(px, py, dx1, dy1, m1, clear, t1, x1, y1)
+            t1, x1, y1, d1 = _trace_step(px, py, ray1, clear, t1, x1, y1)
         if not d2:
-            t2, x2, y2, d2 = _trace_step(px, py, dx2, dy2, m2, clear, t2, x2, y2)
+            t2, x2, y2, d2 = _trace_step(px, py, ray2, clear, t2, x2, y2)
         if not d3:
-            t3, x3, y3, d3 = _trace_step(px, py, dx3, dy3, m3, clear, t3, x3, y3)
+            t3, x3, y3, d3 = _trace_step(px, py, ray3, clear, t3, x3, y3)
     return t0, t1, t2, t3
 
 

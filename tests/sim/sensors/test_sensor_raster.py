@@ -6,6 +6,7 @@ import numpy as np
 from sensor_reference import occluder_cells, ray_cells
 
 from drlth.sim.sensors.raster import (
+    Ray,
     chebyshev_clearance,
     pack_map,
     trace_occluders,
@@ -82,8 +83,8 @@ def test_trace4_equals_four_single_traces_bit_for_bit():
         d = np.stack([np.cos(a), np.sin(a)], 1)
         d[2] = np.round(d[2])
         tmax = rng.choice([-1.0, 0.0, 0.5, 15.0, 40.0, 80.0], 4)
-        args = [v for i in range(4) for v in (d[i, 0], d[i, 1], tmax[i])]
-        got = trace_occluders4(o[0], o[1], *args, clear)
+        rays = [Ray(d[i, 0], d[i, 1], tmax[i]) for i in range(4)]
+        got = trace_occluders4(o[0], o[1], *rays, clear)
         for i in range(4):
             ref = trace_occluders(o[0], o[1], d[i, 0], d[i, 1], tmax[i], clear)
             assert got[i] == ref, (o, d[i], tmax[i], got[i], ref)

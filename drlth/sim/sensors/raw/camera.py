@@ -49,7 +49,7 @@ from drlth.sim.sensors.camera import camera_tables
 from drlth.sim.sensors.config import SensorConfig
 from drlth.sim.sensors.lidar import slab_2d
 from drlth.sim.sensors.noise import stream_key
-from drlth.sim.sensors.raster import cell_index, trace_occluders4
+from drlth.sim.sensors.raster import Ray, cell_index, trace_occluders4
 from drlth.sim.sensors.raw.appearance import (
     A_AMBIENT,
     A_CONTRAST,
@@ -263,10 +263,10 @@ def _trace_walls(x, y, yaw, seed, ct, sc, wr, wall_m, reach_m, wall):
         k3 = min(k + 3, nk - 1)
         t0, t1, t2, t3 = trace_occluders4(
             gx0, gy0,
-            c * rc[k] - s * rs[k], s * rc[k] + c * rs[k], tfar,
-            c * rc[k1] - s * rs[k1], s * rc[k1] + c * rs[k1], tfar,
-            c * rc[k2] - s * rs[k2], s * rc[k2] + c * rs[k2], tfar,
-            c * rc[k3] - s * rs[k3], s * rc[k3] + c * rs[k3], tfar,
+            Ray(c * rc[k] - s * rs[k], s * rc[k] + c * rs[k], tfar),
+            Ray(c * rc[k1] - s * rs[k1], s * rc[k1] + c * rs[k1], tfar),
+            Ray(c * rc[k2] - s * rs[k2], s * rc[k2] + c * rs[k2], tfar),
+            Ray(c * rc[k3] - s * rs[k3], s * rc[k3] + c * rs[k3], tfar),
             sc.clear,
         )  # fmt: skip
         wall_m[k] = t0

@@ -42,7 +42,7 @@ from numba import njit
 
 from drlth.sim.sensors.lidar import slab_2d
 from drlth.sim.sensors.noise import draw, stream_key
-from drlth.sim.sensors.raster import cell_index, trace_occluders4
+from drlth.sim.sensors.raster import Ray, cell_index, trace_occluders4
 from drlth.sim.sensors.raw.appearance import (
     A_LIDAR_RANGE,
     A_WEATHER,
@@ -166,10 +166,10 @@ def _trace_walls(x, y, yaw, seed, lt, sc, wr, wall_m, wall):
         j3 = min(j + 3, nc - 1)
         t0, t1, t2, t3 = trace_occluders4(
             gx0, gy0,
-            c * ac[j] - s * az[j], s * ac[j] + c * az[j], tmax,
-            c * ac[j1] - s * az[j1], s * ac[j1] + c * az[j1], tmax,
-            c * ac[j2] - s * az[j2], s * ac[j2] + c * az[j2], tmax,
-            c * ac[j3] - s * az[j3], s * ac[j3] + c * az[j3], tmax,
+            Ray(c * ac[j] - s * az[j], s * ac[j] + c * az[j], tmax),
+            Ray(c * ac[j1] - s * az[j1], s * ac[j1] + c * az[j1], tmax),
+            Ray(c * ac[j2] - s * az[j2], s * ac[j2] + c * az[j2], tmax),
+            Ray(c * ac[j3] - s * az[j3], s * ac[j3] + c * az[j3], tmax),
             sc.clear,
         )  # fmt: skip
         wall_m[j] = t0
