@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from drlth.sim.sensors.noise import draw, stream_key
-from drlth.sim.sensors.raster import mark_free_ground
+from drlth.sim.sensors.raster import GroundPoints, mark_free_ground
 
 STREAM_BEV_FLIP = np.int64(6)  # (an int64, not a literal: one compile of stream_key)
 
@@ -105,10 +105,8 @@ def bev_render(pose, discs, boxes, vis, tab, grid, cells, out):
     s = math.sin(yaw)
     out[:] = 0
     flat = out.reshape(out.size)  # a view: cell p is flat[p] (no integer division per cell)
-    mark_free_ground(
-        x, y, c, s, tab.inner_x, tab.inner_y, tab.inner_dist, tab.inner_beam, tab.inner, vis,
-        grid, cells, flat,
-    )  # fmt: skip
+    ground = GroundPoints(tab.inner_x, tab.inner_y, tab.inner_dist, tab.inner_beam, tab.inner)
+    mark_free_ground(pose, ground, vis, grid, cells, flat)
     half = size / 2 - 0.5
     invc = 1.0 / tab.cell
     for i in range(discs.shape[0]):

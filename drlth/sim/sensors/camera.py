@@ -36,7 +36,13 @@ from numba import njit
 
 from drlth.sim.sensors.lidar import slab_2d
 from drlth.sim.sensors.noise import draw, stream_key
-from drlth.sim.sensors.raster import Ray, mark_free_ground, trace_occluders, trace_occluders4
+from drlth.sim.sensors.raster import (
+    GroundPoints,
+    Ray,
+    mark_free_ground,
+    trace_occluders,
+    trace_occluders4,
+)
 
 # random streams: int64 values, not literals (one compile of stream_key for all streams)
 STREAM_CAM_MISS = np.int64(1)
@@ -211,10 +217,8 @@ def fpv_render(pose, discs, boxes, tab, grid, occ, cells, out):
         occ[k] = trace_occluders(gx0, gy0, wdx, wdy, tmax, clear) * res
     out[:] = 0
     flat = out.reshape(out.size)  # a view: pixel p is flat[p] (no integer division per pixel)
-    mark_free_ground(
-        x, y, c, s, tab.pix_gx, tab.pix_gy, tab.pix_s, tab.pix_ray, tab.pix, occ, grid, cells,
-        flat,
-    )  # fmt: skip
+    ground = GroundPoints(tab.pix_gx, tab.pix_gy, tab.pix_s, tab.pix_ray, tab.pix)
+    mark_free_ground(pose, ground, occ, grid, cells, flat)
     cp = math.cos(tab.pitch)
     sp = math.sin(tab.pitch)
     for i in range(discs.shape[0]):

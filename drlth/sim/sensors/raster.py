@@ -268,17 +268,42 @@ def cell_index(f):
     return np.int32(min(max(f, -1.0), 2e9))
 
 
+class GroundPoints(NamedTuple):
+    """The ground points a sensor may see, in the robot frame (contiguous: the render
+    streams through them; built from :class:`~drlth.sim.sensors.bev.BevTables`' inner
+    cells or :class:`~drlth.sim.sensors.camera.CameraTables`' valid pixels), read only."""
+
+    x: np.ndarray
+    """float64 [N] forward coordinate [m]"""
+    y: np.ndarray
+    """float64 [N] left coordinate [m]"""
+    dist: np.ndarray
+    """float64 [N] distance from the sensor along the point's ray [m]"""
+    ray: np.ndarray
+    """int32 [N] the point's ray (an index into the rays' reach)"""
+    index: np.ndarray
+    """int32 [N] the point's flat index in the output"""
+
+
 @njit(cache=True)
-def mark_free_ground(x, y, c, s, px, py, dist, ray, index, reach, grid, cells, flat):
+def mark_free_ground(pose, points, reach, grid, cells, flat):
     """Mark the seen points that lie on free drivable ground: ``flat[index[q]] = 1``.
 
-    Point q (robot frame ``px[q], py[q]`` [m], pose ``x, y`` and heading cos/sin ``c, s``)
-    counts when it is nearer than the first obstacle on its ray, ``dist[q] < reach[ray[q]]``,
-    and its map cell has code 1 (drivable, not an occluder). Two passes: the map cells of all
-    points over contiguous tables (branch-free, SIMD), then the tests.
+    Point q of ``points`` (a :class:`GroundPoints`: robot frame ``x[q], y[q]`` [m], the
+    robot at ``pose``, float64 [3] x, y [m], yaw [rad]) counts when it is nearer than the
+    first obstacle on its ray, ``dist[q] < reach[ray[q]]``, and its map cell has code 1
+    (drivable, not an occluder). Two passes: the map cells of all points over contiguous
+    tables (branch-free, SIMD), then the tests.
 
+    :param reach: [R] float: per ray, the distance to its first obstacle [m].
     :param grid: :class:`SensorMap`. :param cells: int32 [2, >= N] scratch.
+    :param flat: uint8 [>= max(index) + 1] out.
     """
+    px, py, dist, ray, index = points
+    x = pose[0]
+    y = pose[1]
+    c = math.cos(pose[2])
+    s = math.sin(pose[2])
     code = grid.code
     ox = grid.ox
     oy = grid.oy
