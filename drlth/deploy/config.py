@@ -228,11 +228,19 @@ class GoalConfig:
     subgoal_spacing_m: float = 10.0
     subgoal_reach_m: float = 2.0
     goal_reach_m: float = 1.5
+    subgoal_max_deviation_m: float | None = 0.5
+    """Subgoals added in curves, as the simulator's scenarios add them
+    (``ScenarioConfig.subgoal_max_deviation_m``); ``null``: every ``subgoal_spacing_m`` only."""
 
     def __post_init__(self) -> None:
-        for name in ("subgoal_spacing_m", "subgoal_reach_m", "goal_reach_m"):
+        names = ["subgoal_spacing_m", "subgoal_reach_m", "goal_reach_m"]
+        if self.subgoal_max_deviation_m is not None:
+            names.append("subgoal_max_deviation_m")
+        for name in names:
             v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                math.isfinite(v) and v > 0
+            ):
                 raise ConfigError(f"goal.{name} must be a positive number, got {v}")
 
 

@@ -112,16 +112,26 @@ def _mask(arr, shape, what: str) -> np.ndarray:
     return a
 
 
-def _subgoals(points: np.ndarray, spacing: float) -> np.ndarray:
-    """Points every ``spacing`` metres along a polyline [P, 2], the last one its end."""
+def _subgoals(
+    points: np.ndarray, spacing: float, max_deviation: float | None = None
+) -> np.ndarray:
+    """Points every ``spacing`` metres along a polyline [P, 2], the last one its end; with
+    ``max_deviation``, more in curves, by the simulator's rule
+    (:func:`drlth.sim.scenario.curve_subgoals`, on the polyline sampled every 0.5 m)."""
     seg = np.hypot(*np.diff(points, axis=0).T)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     marks = np.arange(spacing, s[-1], spacing)
-    xs = np.interp(marks, s, points[:, 0])
-    ys = np.interp(marks, s, points[:, 1])
-    out = np.stack([xs, ys], axis=1) if len(marks) else np.zeros((0, 2))
-    if not len(out) or np.hypot(*(out[-1] - points[-1])) > 1e-6:
-        out = np.concatenate([out, points[-1:]], axis=0)
+    if len(marks) and s[-1] - marks[-1] <= 1e-6:
+        marks = marks[:-1]
+    marks = np.concatenate([marks, s[-1:]])
+    if max_deviation is not None and s[-1] > 0:
+        from drlth.sim.scenario import curve_subgoals  # numpy only; drlth.sim imports numba
+
+        t = np.union1d(np.arange(0.0, s[-1], 0.5), s)
+        dense = np.stack([np.interp(t, s, points[:, 0]), np.interp(t, s, points[:, 1])], axis=1)
+        marks = curve_subgoals(dense, t, marks, max_deviation)
+    out = np.stack([np.interp(marks, s, points[:, 0]), np.interp(marks, s, points[:, 1])], axis=1)
+    out[-1] = points[-1]
     return out
 
 
@@ -303,7 +313,9 @@ class Navigator:
         p = np.asarray(m.points, np.float64)
         if p.ndim != 2 or p.shape[1] != 2 or len(p) < 1 or not np.isfinite(p).all():
             raise ValueError(f"route must be finite points [P, 2], got shape {p.shape}")
-        self.subgoals = _subgoals(p, self.robot.goal.subgoal_spacing_m) if len(p) > 1 else p
+        self.subgoals = _subgoals(
+                p, self.robot.goal.subgoal_spacing_m, self.robot.goal.subgoal_max_deviation_m
+            ) if len(p) > 1 else p
         self.subgoal_index = 0
 
     _HANDLERS = {

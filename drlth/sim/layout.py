@@ -53,7 +53,14 @@ class EpisodeLayout:
         cfg, sc = self.config, self.scenario
         self.seed[e] = np.uint64(rng.integers(0, 2**63 - 1))
         length = sc.route_length_m * (1.0 + sc.route_spread * float(rng.uniform(-1.0, 1.0)))
-        route = sample_route(self.town, rng, length, sc.subgoal_spacing_m, cfg.max_spawn_attempts)
+        route = sample_route(
+            self.town,
+            rng,
+            length,
+            sc.subgoal_spacing_m,
+            cfg.max_spawn_attempts,
+            sc.subgoal_max_deviation_m,
+        )
         self.routes[e] = route
         start = route.points[0]
         self.robot_pose[e] = (start[0], start[1], route.yaw[0])

@@ -55,6 +55,13 @@ class ScenarioConfig:
     """Relative half-width of the route length distribution."""
     subgoal_spacing_m: float = 10.0
     """Distance between subgoals along the route [m]."""
+    subgoal_max_deviation_m: float | None = 0.5
+    """When set, a subgoal is added halfway (in arc length) between two whose straight line
+    strays further than this from the route, until none does or the two lie within 2 m
+    (:func:`curve_subgoals`): the straight legs to the subgoals then keep to the lane in
+    turns as on straight road. ``None``: subgoals every ``subgoal_spacing_m`` only (the
+    project's scenarios before 2026-12-18's ninth session). Decided on tuning seeds
+    (docs/DECISIONS.md, "Subgoals in curves")."""
     ped_on_route_fraction: float = 0.7
     """Share of pedestrians whose home is on the robot's route (road crowded where it drives)."""
     ped_standing_fraction: float = 0.15
@@ -105,6 +112,10 @@ class ScenarioConfig:
                 raise ConfigError(f"scenario.{name} must be in [0, 1], got {v}")
         if self.subgoal_spacing_m <= 0:
             raise ConfigError("scenario.subgoal_spacing_m must be positive")
+        if self.subgoal_max_deviation_m is not None and not (
+            self.subgoal_max_deviation_m > 0 and math.isfinite(self.subgoal_max_deviation_m)
+        ):
+            raise ConfigError("scenario.subgoal_max_deviation_m must be positive (or null)")
         if self.crowd not in ("sidewalk", "road"):
             raise ConfigError(f"scenario.crowd must be sidewalk or road, got {self.crowd!r}")
         if not 0.0 <= self.cross_factor <= 1.0:
@@ -282,10 +293,58 @@ def _route_tables(town) -> _RouteTables:
     return tables
 
 
+def curve_subgoals(
+    pts: np.ndarray, ps: np.ndarray, sg_s: np.ndarray, max_deviation: float
+) -> np.ndarray:
+    """Arc lengths of the subgoals ``sg_s`` with subgoals added where the route curves.
+
+    Between two consecutive targets (the route's start, then each subgoal) whose chord
+    passes further than ``max_deviation`` from a route point between them, a target is
+    added at the arc length halfway between the two, recursively, until every chord keeps
+    within ``max_deviation`` or its two ends lie within 2 m of arc of each other.
+
+    :param pts: [P, 2] route points; ``ps`` [P] their arc lengths.
+    :param sg_s: [G] increasing arc lengths of the subgoals (the last one the goal).
+    :returns: [G'] increasing arc lengths, ``sg_s`` among them.
+    """
+    out: list[float] = []
+
+    def at(t: float) -> np.ndarray:
+        return np.array([np.interp(t, ps, pts[:, 0]), np.interp(t, ps, pts[:, 1])])
+
+    def split(a: float, b: float) -> None:
+        if b - a > 2.0:
+            inner = (ps > a) & (ps < b)
+            if inner.any():
+                p, q = at(a), at(b)
+                d = q - p
+                r = pts[inner] - p
+                dev = np.abs(d[0] * r[:, 1] - d[1] * r[:, 0]) / max(float(np.hypot(*d)), 1e-9)
+                if float(dev.max()) > max_deviation:
+                    m = 0.5 * (a + b)
+                    split(a, m)
+                    split(m, b)
+                    return
+        out.append(b)
+
+    prev = 0.0
+    for b in np.asarray(sg_s, np.float64).tolist():
+        split(prev, b)
+        prev = b
+    return np.asarray(out)
+
+
 def route_from_lanes(
-    town, lanes: list[int], start_s: float, length: float, spacing: float
+    town,
+    lanes: list[int],
+    start_s: float,
+    length: float,
+    spacing: float,
+    max_deviation: float | None = None,
 ) -> Route:
-    """Cut a route of ``length`` metres starting at ``start_s`` on ``lanes[0]``."""
+    """Cut a route of ``length`` metres starting at ``start_s`` on ``lanes[0]``; subgoals
+    every ``spacing`` metres, and in curves as :func:`curve_subgoals` adds them when
+    ``max_deviation`` is set."""
     tab = _route_tables(town)
     offsets, lane_xy, joins = tab.lane_offsets, tab.lane_xy, tab.joins
     pieces = []
@@ -314,12 +373,19 @@ def route_from_lanes(
     total = float(np.sum(seg))
     n_sub = max(1, int(math.ceil(total / spacing - 1e-6)))
     sg_s = np.minimum(np.arange(1, n_sub + 1) * spacing, total)
+    if max_deviation is not None:
+        sg_s = curve_subgoals(pts, ps, sg_s, max_deviation)
     subgoals = np.stack([np.interp(sg_s, ps, pts[:, 0]), np.interp(sg_s, ps, pts[:, 1])], axis=1)
     return Route(tuple(int(k) for k in lanes), pts, yaw, subgoals, total)
 
 
 def sample_route(
-    town, rng: np.random.Generator, length: float, spacing: float, max_attempts: int = 200
+    town,
+    rng: np.random.Generator,
+    length: float,
+    spacing: float,
+    max_attempts: int = 200,
+    max_deviation: float | None = None,
 ) -> Route:
     """A random route of ``length`` metres along the lane graph, in travel direction.
 
@@ -351,7 +417,7 @@ def sample_route(
             lanes.append(nxt)
             acc += lane_length[nxt]
         if ok:
-            return route_from_lanes(town, lanes, start_s, length, spacing)
+            return route_from_lanes(town, lanes, start_s, length, spacing, max_deviation)
     from drlth.sim.towns import longest_route_m
 
     longest = longest_route_m(town)

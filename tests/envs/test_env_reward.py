@@ -142,6 +142,7 @@ def _drive_empty_route(cfg_reward, steps=400):
         "barriers": 0,
         "route_length_m": 40.0,
         "route_spread": 0.0,
+        "subgoal_max_deviation_m": None,  # subgoals every 10 m only, as counted below
     }
     env = make_vec(
         "DRLTH/Town02-Task1-v0", num_envs=1, seed=3, history=1, scenario=empty, reward=cfg_reward
