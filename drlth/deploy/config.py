@@ -238,8 +238,10 @@ class GoalConfig:
             names.append("subgoal_max_deviation_m")
         for name in names:
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
-                math.isfinite(v) and v > 0
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not (math.isfinite(v) and v > 0)
             ):
                 raise ConfigError(f"goal.{name} must be a positive number, got {v}")
 

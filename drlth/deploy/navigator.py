@@ -112,9 +112,7 @@ def _mask(arr, shape, what: str) -> np.ndarray:
     return a
 
 
-def _subgoals(
-    points: np.ndarray, spacing: float, max_deviation: float | None = None
-) -> np.ndarray:
+def _subgoals(points: np.ndarray, spacing: float, max_deviation: float | None = None) -> np.ndarray:
     """Points every ``spacing`` metres along a polyline [P, 2], the last one its end; with
     ``max_deviation``, more in curves, by the simulator's rule
     (:func:`drlth.sim.scenario.curve_subgoals`, on the polyline sampled every 0.5 m)."""
@@ -313,9 +311,11 @@ class Navigator:
         p = np.asarray(m.points, np.float64)
         if p.ndim != 2 or p.shape[1] != 2 or len(p) < 1 or not np.isfinite(p).all():
             raise ValueError(f"route must be finite points [P, 2], got shape {p.shape}")
-        self.subgoals = _subgoals(
-                p, self.robot.goal.subgoal_spacing_m, self.robot.goal.subgoal_max_deviation_m
-            ) if len(p) > 1 else p
+        self.subgoals = (
+            _subgoals(p, self.robot.goal.subgoal_spacing_m, self.robot.goal.subgoal_max_deviation_m)
+            if len(p) > 1
+            else p
+        )
         self.subgoal_index = 0
 
     _HANDLERS = {
