@@ -23,7 +23,7 @@ topics:
   cmd_vel: {name: /cmd_vel, type: geometry_msgs/msg/Twist}
   status: {name: /drlth/status, type: std_msgs/msg/String}
 timeouts: {fpv_s: 0.3, bev_s: 0.3, scan_s: 0.3, odom_s: 0.2, loop_s: 0.25, cmd_s: 0.5}
-goal: {subgoal_spacing_m: 10.0, subgoal_reach_m: 2.0, goal_reach_m: 1.5}
+goal: {subgoal_spacing_m: 10.0, subgoal_max_deviation_m: 0.5, subgoal_reach_m: 2.0, goal_reach_m: 1.5}
 policy:
   onnx: drlth-town02.onnx   # next to this file; `drlth export --checkpoint ... --out ...`
   period_s: 0.1

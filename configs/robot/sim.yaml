@@ -20,7 +20,7 @@ topics:
   goal: {name: /goal_pose, type: geometry_msgs/msg/PoseStamped}
   cmd_vel: {name: /cmd_vel, type: geometry_msgs/msg/TwistStamped}
 timeouts: {fpv_s: 0.3, bev_s: 0.3, scan_s: 0.3, odom_s: 0.2, loop_s: 0.25, cmd_s: 0.5}
-goal: {subgoal_spacing_m: 10.0, subgoal_reach_m: 2.0, goal_reach_m: 1.5}
+goal: {subgoal_spacing_m: 10.0, subgoal_max_deviation_m: 0.5, subgoal_reach_m: 2.0, goal_reach_m: 1.5}
 policy:
   onnx: null          # give --onnx FILE or --checkpoint DIR on the command line
   period_s: 0.1       # the simulator's control period
