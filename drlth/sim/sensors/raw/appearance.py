@@ -18,6 +18,7 @@ at the end (:mod:`drlth.sim.sensors.raw.weather`).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -157,6 +158,24 @@ def weather_ranges(cfg: RawSensorConfig) -> np.ndarray:
     row[W_VEGETATION_H : W_VEGETATION_H + 2] = cfg.vegetation_height
     row[W_VEGETATION_SHARE] = cfg.vegetation_share
     return row
+
+
+class RawLook(NamedTuple):
+    """What one environment's frame is drawn from: its episode seed and step, its look and
+    the rig's weather models (the camera and the LiDAR read the fields they need)."""
+
+    seed: np.uint64
+    """uint64 episode seed (the look of the episode and every draw)"""
+    step: np.int64
+    """int64 step counter (a new frame of noise, streaks and rain returns each step)"""
+    app: np.ndarray
+    """float64 [N_APPEARANCE] the episode's look (:func:`appearance`)"""
+    wr: np.ndarray
+    """float64 [N_WEATHER_RANGES] the weather ranges (:func:`weather_ranges`)"""
+    lut: np.ndarray
+    """uint8 [LUT_SIZE] the camera's gamma table (:data:`~.weather.GAMMA_LUT`)"""
+    rain: np.ndarray
+    """float64 [4] the LiDAR's rain model: dropout, spurious, spurious_min, spurious_max"""
 
 
 @njit(cache=True, inline="always")

@@ -95,7 +95,8 @@ class RawLidarTables(NamedTuple):
 
 
 class LidarScratch(NamedTuple):
-    """Per-environment work arrays of :func:`lidar_env` (leading axis E)."""
+    """Per-environment work arrays of :func:`lidar_env` (leading axis E; the kernels take
+    one environment's rows, without it)."""
 
     wall_m: np.ndarray
     """float64 [E, C] horizontal distance to each column's wall within range [m], inf"""
@@ -148,8 +149,15 @@ def lidar_scratch(num_envs: int, tables: RawLidarTables) -> LidarScratch:
 
 
 @njit(cache=True)
-def _trace_walls(x, y, yaw, seed, lt, sc, wr, wall_m, wall):
+def _trace_walls(pose, look, lt, sc, ls):
     """Each column's wall within range: horizontal distance, class, height, reflectivity."""
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    seed = look.seed
+    wr = look.wr
+    wall_m = ls.wall_m
+    wall = ls.wall
     c = math.cos(yaw)
     s = math.sin(yaw)
     res = sc.res
@@ -228,12 +236,22 @@ def _ring_span(lt, r, hgt):
 
 
 @njit(cache=True)
-def _agents(x, y, yaw, discs, boxes, lt, wall_m, wall, d, kind, hid):
+def _agents(pose, agents, lt, ls):
     """Splat the cylinders and prisms over their columns; keep each beam's nearest hit.
 
     A beam's agent hit is kept where it is nearer than the ground or wall it meets (strictly:
     a tie stays with the scene, and among agents with the first, discs before boxes).
     """
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    discs = agents.discs
+    boxes = agents.boxes
+    wall_m = ls.wall_m
+    wall = ls.wall
+    d = ls.d
+    kind = ls.kind
+    hid = ls.hid
     c = math.cos(yaw)
     s = math.sin(yaw)
     nr, nc = d.shape
@@ -352,18 +370,34 @@ def _agents(x, y, yaw, discs, boxes, lt, wall_m, wall, d, kind, hid):
 
 
 @njit(cache=True)
-def lidar_env(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, wr, rain, lt, sc, wall_m,
-              wall, d, kind, hid, points, labels):  # fmt: skip
+def lidar_env(pose, agents, look, lt, sc, ls, out):
     """One environment's point cloud.
 
-    :param x, y, yaw: robot pose, world frame; discs, boxes, dcls, bcls, seed, step, app, wr:
-        as :func:`drlth.sim.sensors.raw.camera.camera_env`.
-    :param rain: float64 [4] the rain model: dropout, spurious, spurious_min, spurious_max.
+    :param pose: float64 [3] robot x, y [m], yaw [rad], world frame.
+    :param agents: :class:`~.scene.RawAgents`; look: :class:`~.appearance.RawLook` (its
+        seed, step, look, weather ranges and rain model).
     :param lt: :class:`RawLidarTables`; sc: :class:`~.scene.SceneArrays`.
-    :param wall_m, wall, d, kind, hid: this env's :class:`LidarScratch` rows.
-    :param points: float32 [R, C, 4] out: x, y, z [m] (robot frame), intensity.
-    :param labels: uint8 [R, C] out: :class:`SceneClass` codes.
+    :param ls: this env's :class:`LidarScratch` rows.
+    :param out: this env's :class:`~.rig.RawFrames` rows; its ``points`` (float32
+        [R, C, 4] x, y, z [m], robot frame, intensity) and ``point_labels`` (uint8 [R, C]
+        :class:`SceneClass` codes) are written.
     """
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    dcls = agents.dcls
+    bcls = agents.bcls
+    seed = look.seed
+    step = look.step
+    app = look.app
+    rain = look.rain
+    wall_m = ls.wall_m
+    wall = ls.wall
+    d = ls.d
+    kind = ls.kind
+    hid = ls.hid
+    points = out.points
+    labels = out.point_labels
     nr, nc = labels.shape
     # the tables' arrays as locals: no reference count per read in the loops
     ground_d = lt.ground_d
@@ -379,9 +413,9 @@ def lidar_env(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, wr, rain, lt
     cell = sc.cell
     ox = sc.ox
     oy = sc.oy
-    _trace_walls(x, y, yaw, seed, lt, sc, wr, wall_m, wall)
+    _trace_walls(pose, look, lt, sc, ls)
     kind[:] = H_NONE
-    _agents(x, y, yaw, discs, boxes, lt, wall_m, wall, d, kind, hid)
+    _agents(pose, agents, lt, ls)
     c = math.cos(yaw)
     s = math.sin(yaw)
     inv = 1.0 / sc.res

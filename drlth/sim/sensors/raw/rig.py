@@ -23,7 +23,7 @@ from numba import njit, prange
 from drlth.errors import ConfigError, SensorDataError
 from drlth.maps.town import Surface
 from drlth.sim.sensors.config import SensorConfig, Weather
-from drlth.sim.sensors.raw.appearance import N_APPEARANCE, appearance, weather_ranges
+from drlth.sim.sensors.raw.appearance import N_APPEARANCE, RawLook, appearance, weather_ranges
 from drlth.sim.sensors.raw.camera import (
     CameraScratch,
     RawCameraTables,
@@ -33,7 +33,7 @@ from drlth.sim.sensors.raw.camera import (
 )
 from drlth.sim.sensors.raw.config import RawSensorConfig, SceneClass
 from drlth.sim.sensors.raw.lidar import LidarScratch, lidar_env, lidar_scratch, raw_lidar_tables
-from drlth.sim.sensors.raw.scene import SceneArrays, road_paint, scene_arrays
+from drlth.sim.sensors.raw.scene import RawAgents, SceneArrays, road_paint, scene_arrays
 from drlth.sim.sensors.raw.weather import GAMMA_LUT
 
 _AGENT_CLASSES = frozenset(
@@ -80,8 +80,10 @@ def render_env(e, pose, discs, boxes, dcls, bcls, weather, seed, step, wr, rain,
         )  # fmt: skip
     if lidar:
         lidar_env(
-            x, y, yaw, discs[e], boxes[e], dcls, bcls, seed[e], step[e], app[e], wr, rain, lt, sc,
-            ls.wall_m[e], ls.wall[e], ls.d[e], ls.kind[e], ls.hid[e], points[e], plabels[e],
+            pose[e], RawAgents(discs[e], boxes[e], dcls, bcls),
+            RawLook(seed[e], step[e], app[e], wr, lut, rain), lt, sc,
+            LidarScratch(ls.wall_m[e], ls.wall[e], ls.d[e], ls.kind[e], ls.hid[e]),
+            RawFrames(rgb[e], label[e], sem[e], points[e], plabels[e]),
         )  # fmt: skip
 
 

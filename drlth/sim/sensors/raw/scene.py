@@ -76,6 +76,21 @@ class SceneArrays(NamedTuple):
     """cells per side of a building block (one height and colour)"""
 
 
+class RawAgents(NamedTuple):
+    """One environment's agents as the raw-sensor kernels take them: the simulator's
+    primitives (``World.discs`` / ``World.boxes`` rows; empty slots 0) and the
+    :class:`~drlth.sim.sensors.raw.config.SceneClass` of each slot."""
+
+    discs: np.ndarray
+    """float32 [Md, 4] x, y, radius, height (radius 0: empty slot)"""
+    boxes: np.ndarray
+    """float32 [Mb, 6] cx, cy, yaw, half-length, half-width, height (half-length 0: empty)"""
+    dcls: np.ndarray
+    """uint8 [Md] class of each disc slot (pedestrian, cyclist)"""
+    bcls: np.ndarray
+    """uint8 [Mb] class of each box slot (vehicle, parked car, barrier)"""
+
+
 def materials(surface: np.ndarray) -> np.ndarray:
     """Ground material per cell: the surface class, sidewalk cells next to the road as kerb.
 
