@@ -152,7 +152,8 @@ class RawCameraTables(NamedTuple):
 
 
 class CameraScratch(NamedTuple):
-    """Per-environment work arrays of :func:`camera_env` (leading axis E)."""
+    """Per-environment work arrays of :func:`camera_env` (leading axis E; the kernels take
+    one environment's rows, without it)."""
 
     wall_m: np.ndarray
     """float64 [E, K] distance to the wall of each occluder ray within ``far`` [m], inf"""
@@ -166,6 +167,33 @@ class CameraScratch(NamedTuple):
     """uint8 [E, P] ``K_*``"""
     hid: np.ndarray
     """int16 [E, P] occluder ray (walls) or primitive slot (agents)"""
+
+
+class LitPoint(NamedTuple):
+    """A surface point that :func:`_light` lights (float64 scalars)."""
+
+    nwx: float
+    """world-frame unit normal"""
+    nwy: float
+    nwz: float
+    qx: float
+    """[m] the point, robot frame"""
+    qy: float
+    qz: float
+    nrx: float
+    """robot-frame horizontal normal"""
+    nry: float
+
+
+class Headlights(NamedTuple):
+    """The robot's headlights (float64 scalars, from :class:`RawCameraTables`)."""
+
+    cam_x: float
+    """[m] where they are (the robot's front, the camera's x)"""
+    tan_outer: float
+    """tan of the beam's horizontal half-angle"""
+    tan_inner: float
+    """tan of where the beam's soft horizontal edge starts"""
 
 
 def occluder_rays(sensor: SensorConfig, cfg: RawCameraConfig) -> int:
@@ -242,8 +270,16 @@ def camera_scratch(num_envs: int, tables: RawCameraTables) -> CameraScratch:
 
 
 @njit(cache=True)
-def _trace_walls(x, y, yaw, seed, ct, sc, wr, wall_m, reach_m, wall):
+def _trace_walls(pose, look, ct, sc, scratch):
     """Walls of the occluder rays from the camera: distance (image and FPV) and look."""
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    seed = look.seed
+    wr = look.wr
+    wall_m = scratch.wall_m
+    reach_m = scratch.reach_m
+    wall = scratch.wall
     c = math.cos(yaw)
     s = math.sin(yaw)
     res = sc.res
@@ -302,8 +338,17 @@ def _trace_walls(x, y, yaw, seed, ct, sc, wr, wall_m, reach_m, wall):
 
 
 @njit(cache=True)
-def _first_hits(x, y, yaw, ct, sc, wall_m, reach_m, wall, t, kind, hid, label):
-    """Ground, wall or sky of every pixel, and the label of the ground pixels."""
+def _first_hits(pose, ct, sc, scratch, label):
+    """Ground, wall or sky of every pixel, and the label (uint8 [P]) of the ground pixels."""
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    wall_m = scratch.wall_m
+    reach_m = scratch.reach_m
+    wall = scratch.wall
+    t = scratch.t
+    kind = scratch.kind
+    hid = scratch.hid
     c = math.cos(yaw)
     s = math.sin(yaw)
     inv = 1.0 / sc.res
@@ -357,11 +402,20 @@ def _first_hits(x, y, yaw, ct, sc, wall_m, reach_m, wall, t, kind, hid, label):
 
 
 @njit(cache=True)
-def _agents(x, y, yaw, discs, boxes, ct, ww, hh, t, kind, hid, label):
-    """Cylinders and prisms: the first hit of every pixel they cover, and the label.
+def _agents(pose, agents, ct, ww, hh, scratch, label):
+    """Cylinders and prisms: the first hit of every pixel they cover, and the label
+    (uint8 [P]; ``ww``, ``hh``: the image's width and height).
 
     The label part is the FPV's ``fpv_render`` agent loop, expression for expression.
     """
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    discs = agents.discs
+    boxes = agents.boxes
+    t = scratch.t
+    kind = scratch.kind
+    hid = scratch.hid
     c = math.cos(yaw)
     s = math.sin(yaw)
     cam_h = ct.cam_h
@@ -466,13 +520,17 @@ def _agents(x, y, yaw, discs, boxes, ct, ww, hh, t, kind, hid, label):
 
 
 @njit(cache=True, inline="always")
-def _light(app, night, nwx, nwy, nwz, lamp, qx, qy, qz, nrx, nry, cam_x, tan_outer, tan_inner):
-    """Illuminance (r, g, b) of a surface of world normal nw, robot-frame point q / normal nr.
+def _light(app, night, lamp, pt, beams):
+    """Illuminance (r, g, b) of a surface point (:class:`LitPoint`: world normal nw,
+    robot-frame point q and normal nr).
 
+    :param app: the episode's look; night: whether it is night.
     :param lamp: the street lights' illuminance at the point (0..1).
-    :param cam_x: [m] where the headlights are (the robot's front); tan_outer, tan_inner:
-        their cone.
+    :param beams: the :class:`Headlights`.
     """
+    nwx = pt.nwx
+    nwy = pt.nwy
+    nwz = pt.nwz
     e = app[A_AMBIENT] + app[A_SUN_LIGHT] * max(
         0.0, nwx * app[A_SUN] + nwy * app[A_SUN + 1] + nwz * app[A_SUN + 2]
     )
@@ -480,7 +538,8 @@ def _light(app, night, nwx, nwy, nwz, lamp, qx, qy, qz, nrx, nry, cam_x, tan_out
     eg = e
     eb = e
     if night:
-        hl = headlight(app, cam_x, qx, qy, qz, nrx, nry, nwz, tan_outer, tan_inner)
+        hl = headlight(app, beams.cam_x, pt.qx, pt.qy, pt.qz, pt.nrx, pt.nry, nwz,
+                       beams.tan_outer, beams.tan_inner)  # fmt: skip
         st = app[A_STREET] * lamp
         er += hl + st * app[A_STREET_COLOUR]
         eg += hl + st * app[A_STREET_COLOUR + 1]
@@ -500,10 +559,24 @@ def _lamp(light, ox, oy, inv, wx, wy):
 
 
 @njit(cache=True)
-def _shade(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, lut, ct, sc, wall, t, kind,
-           hid, rgb, sem):  # fmt: skip
+def _shade(pose, agents, look, ct, sc, scratch, rgb, sem):
     """Colour and class of every pixel: shading, fog, then the lens (contrast, exposure,
-    white balance, noise, gamma) into ``rgb`` (uint8 [P, 3])."""
+    white balance, noise, gamma) into ``rgb`` (uint8 [P, 3]) and ``sem`` (uint8 [P])."""
+    x = pose[0]
+    y = pose[1]
+    yaw = pose[2]
+    discs = agents.discs
+    boxes = agents.boxes
+    dcls = agents.dcls
+    bcls = agents.bcls
+    seed = look.seed
+    step = look.step
+    app = look.app
+    lut = look.lut
+    wall = scratch.wall
+    t = scratch.t
+    kind = scratch.kind
+    hid = scratch.hid
     # the tables' arrays as locals: a named tuple's field read inside this branchy loop
     # costs a reference count each time (it tripled the time of the whole shading)
     tdx = ct.dx
@@ -514,8 +587,7 @@ def _shade(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, lut, ct, sc, wa
     cam_y = ct.cam_y
     cam_h = ct.cam_h
     far = ct.far
-    tan_o = ct.tan_outer
-    tan_i = ct.tan_inner
+    beams = Headlights(cam_x, ct.tan_outer, ct.tan_inner)
     cell = sc.cell
     paint = sc.paint
     light = sc.light
@@ -607,8 +679,8 @@ def _shade(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, lut, ct, sc, wa
             if wet > 0.0 and mat != M_VOID:
                 m *= 1.0 - 0.45 * wet
             lamp = _lamp(light, ox, oy, inv, wx, wy) if night else 0.0
-            lr, lg, lb = _light(app, night, 0.0, 0.0, 1.0, lamp, gx, gy, 0.0, 0.0, 0.0, cam_x,
-                                tan_o, tan_i)  # fmt: skip
+            lr, lg, lb = _light(app, night, lamp, LitPoint(0.0, 0.0, 1.0, gx, gy, 0.0, 0.0, 0.0),
+                                beams)  # fmt: skip
             r *= m * lr
             g *= m * lg
             b *= m * lb
@@ -680,8 +752,8 @@ def _shade(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, lut, ct, sc, wa
                 lamp = _lamp(light, ox, oy, inv, hx + 0.3 * nwx, hy + 0.3 * nwy)
                 lamp *= max(0.0, 1.0 - hz / 6.0)
             lr, lg, lb = _light(
-                app, night, nwx, nwy, 0.0, lamp, qx, qy, hz, c * nwx + s * nwy,
-                -s * nwx + c * nwy, cam_x, tan_o, tan_i,
+                app, night, lamp,
+                LitPoint(nwx, nwy, 0.0, qx, qy, hz, c * nwx + s * nwy, -s * nwx + c * nwy), beams,
             )  # fmt: skip
             r = r * lr + er
             g = g * lg + eg
@@ -727,8 +799,8 @@ def _shade(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, lut, ct, sc, wa
             qx = cam_x + tp * ddx
             qy = cam_y + tp * ddy
             lr, lg, lb = _light(
-                app, night, nwx, nwy, nwz, _lamp(light, ox, oy, inv, hx, hy) if night else 0.0,
-                qx, qy, hz, c * nwx + s * nwy, -s * nwx + c * nwy, cam_x, tan_o, tan_i,
+                app, night, _lamp(light, ox, oy, inv, hx, hy) if night else 0.0,
+                LitPoint(nwx, nwy, nwz, qx, qy, hz, c * nwx + s * nwy, -s * nwx + c * nwy), beams,
             )  # fmt: skip
             r *= lr
             g *= lg
@@ -792,8 +864,8 @@ def _shade(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, lut, ct, sc, wa
             qx = cam_x + tp * ddx
             qy = cam_y + tp * ddy
             lr, lg, lb = _light(
-                app, night, nwx, nwy, nwz, _lamp(light, ox, oy, inv, hx, hy) if night else 0.0,
-                qx, qy, hz, c * nwx + s * nwy, -s * nwx + c * nwy, cam_x, tan_o, tan_i,
+                app, night, _lamp(light, ox, oy, inv, hx, hy) if night else 0.0,
+                LitPoint(nwx, nwy, nwz, qx, qy, hz, c * nwx + s * nwy, -s * nwx + c * nwy), beams,
             )  # fmt: skip
             r = r * lr + er
             g = g * lg + eg
@@ -819,30 +891,29 @@ def _shade(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, lut, ct, sc, wa
 
 
 @njit(cache=True)
-def camera_env(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, wr, lut, ct, sc, wall_m,
-               reach_m, wall, t, kind, hid, rgb, label, sem):  # fmt: skip
+def camera_env(pose, agents, look, ct, sc, scratch, out):
     """Render one environment's camera: image, label and classes.
 
-    :param x, y, yaw: robot pose, world frame [m, m, rad].
-    :param discs: float32 [Md, 4] x, y, radius, height; boxes: float32 [Mb, 6] cx, cy, yaw,
-        half-length, half-width, height (the simulator's primitives; empty slots 0).
-    :param dcls, bcls: uint8 [Md], [Mb] :class:`SceneClass` of each slot.
-    :param seed: uint64 episode seed; step: int64 step counter (the frame's noise, streaks).
-    :param app: float64 [N_APPEARANCE] the episode's look; wr: its weather ranges;
-        lut: the gamma table.
+    :param pose: float64 [3] robot x, y [m], yaw [rad], world frame.
+    :param agents: :class:`~.scene.RawAgents` (the simulator's primitives and their
+        classes).
+    :param look: :class:`~.appearance.RawLook` (seed and step: the frame's noise, streaks;
+        the episode's look, its weather ranges and the gamma table).
     :param ct: :class:`RawCameraTables`; sc: :class:`~.scene.SceneArrays`.
-    :param wall_m, reach_m, wall, t, kind, hid: this env's :class:`CameraScratch` rows.
-    :param rgb: uint8 [H, W, 3] out; label: uint8 [H, W] out, 1 = traversable (the FPV's
-        definition); sem: uint8 [H, W] out, :class:`SceneClass` codes.
+    :param scratch: this env's :class:`CameraScratch` rows.
+    :param out: this env's :class:`~.rig.RawFrames` rows; its ``rgb`` (uint8 [H, W, 3]),
+        ``label`` (uint8 [H, W], 1 = traversable, the FPV's definition) and ``semantic``
+        (uint8 [H, W], :class:`SceneClass` codes) are written.
     """
+    label = out.label
     hh, ww = label.shape
     lab = label.reshape(hh * ww)
-    cls = sem.reshape(hh * ww)
-    flat = rgb.reshape(hh * ww, 3)
-    _trace_walls(x, y, yaw, seed, ct, sc, wr, wall_m, reach_m, wall)
-    _first_hits(x, y, yaw, ct, sc, wall_m, reach_m, wall, t, kind, hid, lab)
-    _agents(x, y, yaw, discs, boxes, ct, ww, hh, t, kind, hid, lab)
-    _shade(x, y, yaw, discs, boxes, dcls, bcls, seed, step, app, lut, ct, sc, wall, t, kind, hid,
-           flat, cls)  # fmt: skip
+    cls = out.semantic.reshape(hh * ww)
+    flat = out.rgb.reshape(hh * ww, 3)
+    _trace_walls(pose, look, ct, sc, scratch)
+    _first_hits(pose, ct, sc, scratch, lab)
+    _agents(pose, agents, ct, ww, hh, scratch, lab)
+    _shade(pose, agents, look, ct, sc, scratch, flat, cls)
+    app = look.app
     if int(app[A_WEATHER]) == 3:
-        rain_streaks(flat, hh, ww, app, seed, step, lut)
+        rain_streaks(flat, hh, ww, app, look.seed, look.step, look.lut)

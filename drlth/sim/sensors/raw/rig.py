@@ -68,15 +68,13 @@ class RawFrames(NamedTuple):
 def render_env(e, pose, discs, boxes, dcls, bcls, weather, seed, step, wr, rain, lut, ct, lt,
                sc, app, cs, ls, rgb, label, sem, points, plabels, camera, lidar):  # fmt: skip
     """Environment ``e``'s part of :func:`render_batch` (arguments as there)."""
-    x = pose[e, 0]
-    y = pose[e, 1]
-    yaw = pose[e, 2]
     appearance(seed[e], weather[e], wr, app[e])
     if camera:
         camera_env(
-            x, y, yaw, discs[e], boxes[e], dcls, bcls, seed[e], step[e], app[e], wr, lut, ct, sc,
-            cs.wall_m[e], cs.reach_m[e], cs.wall[e], cs.t[e], cs.kind[e], cs.hid[e],
-            rgb[e], label[e], sem[e],
+            pose[e], RawAgents(discs[e], boxes[e], dcls, bcls),
+            RawLook(seed[e], step[e], app[e], wr, lut, rain), ct, sc,
+            CameraScratch(cs.wall_m[e], cs.reach_m[e], cs.wall[e], cs.t[e], cs.kind[e], cs.hid[e]),
+            RawFrames(rgb[e], label[e], sem[e], points[e], plabels[e]),
         )  # fmt: skip
     if lidar:
         lidar_env(
