@@ -64,54 +64,96 @@ class RawFrames(NamedTuple):
     """uint8 [E, R, C] :class:`SceneClass` of each point (NONE: no return)"""
 
 
+class RawRequest(NamedTuple):
+    """One render of E environments: their state and which sensors to draw
+    (:meth:`RawSensorRig.render`'s arguments, checked)."""
+
+    pose: np.ndarray
+    """float64 [E, 3] robot x, y [m], yaw [rad], world frame"""
+    discs: np.ndarray
+    """float32 [E, Md, 4] x, y, radius, height (radius 0: empty slot)"""
+    boxes: np.ndarray
+    """float32 [E, Mb, 6] cx, cy, yaw, half-length, half-width, height"""
+    weather: np.ndarray
+    """int64 [E] weather codes (:class:`~drlth.sim.sensors.Weather`)"""
+    seed: np.ndarray
+    """uint64 [E] episode seeds (the look of the episode and every draw)"""
+    step: np.ndarray
+    """int64 [E] step counters (a new frame of noise each step)"""
+    camera: bool
+    """render the camera (else its buffers are left as they are)"""
+    lidar: bool
+    """render the LiDAR (else its buffers are left as they are)"""
+
+
+class RawModels(NamedTuple):
+    """The rig's constants besides its tables: the classes of the primitive slots and the
+    weather models (the fields of every env's :class:`~.scene.RawAgents` and
+    :class:`~.appearance.RawLook` that are not its own)."""
+
+    dcls: np.ndarray
+    """uint8 [Md] :class:`SceneClass` of each disc slot"""
+    bcls: np.ndarray
+    """uint8 [Mb] :class:`SceneClass` of each box slot"""
+    wr: np.ndarray
+    """float64 [N_WEATHER_RANGES] the weather ranges (:func:`~.appearance.weather_ranges`)"""
+    rain: np.ndarray
+    """float64 [4] the LiDAR's rain model: dropout, spurious, spurious_min, spurious_max"""
+    lut: np.ndarray
+    """uint8 [LUT_SIZE] the camera's gamma table (:data:`~.weather.GAMMA_LUT`)"""
+
+
 @njit(cache=True)
-def render_env(e, pose, discs, boxes, dcls, bcls, weather, seed, step, wr, rain, lut, ct, lt,
-               sc, app, cs, ls, rgb, label, sem, points, plabels, camera, lidar):  # fmt: skip
-    """Environment ``e``'s part of :func:`render_batch` (arguments as there)."""
-    appearance(seed[e], weather[e], wr, app[e])
-    if camera:
+def render_env(e, req, models, ct, lt, sc, app, cs, ls, out):
+    """Environment ``e``'s part of :func:`render_batch` (arguments as there): its look,
+    then its camera and its LiDAR on its rows of the groups."""
+    seed = req.seed[e]
+    step = req.step[e]
+    wr = models.wr
+    appearance(seed, req.weather[e], wr, app[e])
+    agents = RawAgents(req.discs[e], req.boxes[e], models.dcls, models.bcls)
+    look = RawLook(seed, step, app[e], wr, models.lut, models.rain)
+    frames = RawFrames(
+        out.rgb[e], out.label[e], out.semantic[e], out.points[e], out.point_labels[e]
+    )
+    if req.camera:
         camera_env(
-            pose[e], RawAgents(discs[e], boxes[e], dcls, bcls),
-            RawLook(seed[e], step[e], app[e], wr, lut, rain), ct, sc,
+            req.pose[e], agents, look, ct, sc,
             CameraScratch(cs.wall_m[e], cs.reach_m[e], cs.wall[e], cs.t[e], cs.kind[e], cs.hid[e]),
-            RawFrames(rgb[e], label[e], sem[e], points[e], plabels[e]),
+            frames,
         )  # fmt: skip
-    if lidar:
+    if req.lidar:
         lidar_env(
-            pose[e], RawAgents(discs[e], boxes[e], dcls, bcls),
-            RawLook(seed[e], step[e], app[e], wr, lut, rain), lt, sc,
-            LidarScratch(ls.wall_m[e], ls.wall[e], ls.d[e], ls.kind[e], ls.hid[e]),
-            RawFrames(rgb[e], label[e], sem[e], points[e], plabels[e]),
+            req.pose[e], agents, look, lt, sc,
+            LidarScratch(ls.wall_m[e], ls.wall[e], ls.d[e], ls.kind[e], ls.hid[e]), frames,
         )  # fmt: skip
 
 
 @njit(cache=True, parallel=True)
-def render_batch(pose, discs, boxes, dcls, bcls, weather, seed, step, wr, rain, lut, ct, lt,
-                 sc, app, cs, ls, rgb, label, sem, points, plabels, camera, lidar):  # fmt: skip
+def render_batch(req, models, ct, lt, sc, app, cs, ls, out):
     """The raw sensors of E environments, on the Numba threads.
 
-    :param pose: float64 [E, 3]; discs float32 [E, Md, 4]; boxes float32 [E, Mb, 6];
-        dcls uint8 [Md], bcls uint8 [Mb] slot classes; weather int64 [E]; seed uint64 [E];
-        step int64 [E].
-    :param wr: weather ranges; rain: float64 [4]; lut: gamma table; ct, lt: the camera's and
-        LiDAR's tables; sc: the scene; app: float64 [E, N_APPEARANCE] scratch; cs, ls:
-        the camera's and LiDAR's scratch.
-    :param camera, lidar: which sensors to render.
+    Every group is flat (arrays and scalars): the ``prange`` loop passes a named tuple to
+    its body field by field and fails on a named tuple of named tuples.
+
+    :param req: :class:`RawRequest` (the envs' state, which sensors).
+    :param models: :class:`RawModels` (slot classes, weather ranges, rain model, gamma
+        table).
+    :param ct, lt: the camera's and the LiDAR's tables; sc: the scene.
+    :param app: float64 [E, N_APPEARANCE] scratch (each env's look).
+    :param cs, ls: the camera's and the LiDAR's scratch (:class:`~.camera.CameraScratch`,
+        :class:`~.lidar.LidarScratch`).
+    :param out: :class:`RawFrames` [E, ...], written.
     """
-    for e in prange(pose.shape[0]):
-        render_env(e, pose, discs, boxes, dcls, bcls, weather, seed, step, wr, rain, lut,
-                   ct, lt, sc, app, cs, ls, rgb, label, sem, points, plabels, camera,
-                   lidar)  # fmt: skip
+    for e in prange(req.pose.shape[0]):
+        render_env(e, req, models, ct, lt, sc, app, cs, ls, out)
 
 
 @njit(cache=True)
-def render_serial(pose, discs, boxes, dcls, bcls, weather, seed, step, wr, rain, lut, ct, lt,
-                  sc, app, cs, ls, rgb, label, sem, points, plabels, camera, lidar):  # fmt: skip
+def render_serial(req, models, ct, lt, sc, app, cs, ls, out):
     """:func:`render_batch` on the calling thread only."""
-    for e in range(pose.shape[0]):
-        render_env(e, pose, discs, boxes, dcls, bcls, weather, seed, step, wr, rain, lut,
-                   ct, lt, sc, app, cs, ls, rgb, label, sem, points, plabels, camera,
-                   lidar)  # fmt: skip
+    for e in range(req.pose.shape[0]):
+        render_env(e, req, models, ct, lt, sc, app, cs, ls, out)
 
 
 def slot_classes(pedestrians: int, cyclists: int, vehicles: int, parked_cars: int,
@@ -390,12 +432,14 @@ class RawSensorRig:
             out = self.allocate(e)
         self._check_out(out, e)
         cs, ls, app = self._scratch(e)
+        req = RawRequest(pose, discs, boxes, weather, seed, step, bool(camera), bool(lidar))
+        models = RawModels(
+            self.disc_classes, self.box_classes, self.weather_ranges, self.rain, GAMMA_LUT
+        )
         kernel = render_batch if parallel else render_serial
         kernel(
-            pose, discs, boxes, self.disc_classes, self.box_classes, weather, seed, step,
-            self.weather_ranges, self.rain, GAMMA_LUT, self.camera_tables, self.lidar_tables,
-            self.scene, app[:e], _rows(cs, e), _rows(ls, e), out.rgb, out.label, out.semantic,
-            out.points, out.point_labels, bool(camera), bool(lidar),
+            req, models, self.camera_tables, self.lidar_tables, self.scene, app[:e],
+            _rows(cs, e), _rows(ls, e), RawFrames(*out),
         )  # fmt: skip
         return out
 
