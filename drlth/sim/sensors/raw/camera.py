@@ -81,7 +81,14 @@ from drlth.sim.sensors.raw.appearance import (
 )
 from drlth.sim.sensors.raw.config import RawCameraConfig, SceneClass
 from drlth.sim.sensors.raw.scene import M_VOID, P_NONE, P_YELLOW
-from drlth.sim.sensors.raw.weather import CONTRAST_MID, fog_keep, headlight, rain_streaks
+from drlth.sim.sensors.raw.weather import (
+    CONTRAST_MID,
+    Headlights,
+    LitPoint,
+    fog_keep,
+    headlight,
+    rain_streaks,
+)
 
 # what a pixel's ray meets first (CameraScratch.kind)
 K_SKY = 0
@@ -167,33 +174,6 @@ class CameraScratch(NamedTuple):
     """uint8 [E, P] ``K_*``"""
     hid: np.ndarray
     """int16 [E, P] occluder ray (walls) or primitive slot (agents)"""
-
-
-class LitPoint(NamedTuple):
-    """A surface point that :func:`_light` lights (float64 scalars)."""
-
-    nwx: float
-    """world-frame unit normal"""
-    nwy: float
-    nwz: float
-    qx: float
-    """[m] the point, robot frame"""
-    qy: float
-    qz: float
-    nrx: float
-    """robot-frame horizontal normal"""
-    nry: float
-
-
-class Headlights(NamedTuple):
-    """The robot's headlights (float64 scalars, from :class:`RawCameraTables`)."""
-
-    cam_x: float
-    """[m] where they are (the robot's front, the camera's x)"""
-    tan_outer: float
-    """tan of the beam's horizontal half-angle"""
-    tan_inner: float
-    """tan of where the beam's soft horizontal edge starts"""
 
 
 def occluder_rays(sensor: SensorConfig, cfg: RawCameraConfig) -> int:
@@ -521,12 +501,12 @@ def _agents(pose, agents, ct, ww, hh, scratch, label):
 
 @njit(cache=True, inline="always")
 def _light(app, night, lamp, pt, beams):
-    """Illuminance (r, g, b) of a surface point (:class:`LitPoint`: world normal nw,
+    """Illuminance (r, g, b) of a surface point (:class:`~.weather.LitPoint`: world normal nw,
     robot-frame point q and normal nr).
 
     :param app: the episode's look; night: whether it is night.
     :param lamp: the street lights' illuminance at the point (0..1).
-    :param beams: the :class:`Headlights`.
+    :param beams: the :class:`~.weather.Headlights`.
     """
     nwx = pt.nwx
     nwy = pt.nwy
@@ -538,8 +518,7 @@ def _light(app, night, lamp, pt, beams):
     eg = e
     eb = e
     if night:
-        hl = headlight(app, beams.cam_x, pt.qx, pt.qy, pt.qz, pt.nrx, pt.nry, nwz,
-                       beams.tan_outer, beams.tan_inner)  # fmt: skip
+        hl = headlight(app, pt, beams)
         st = app[A_STREET] * lamp
         er += hl + st * app[A_STREET_COLOUR]
         eg += hl + st * app[A_STREET_COLOUR + 1]

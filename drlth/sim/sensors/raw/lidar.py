@@ -441,8 +441,7 @@ def lidar_env(pose, agents, look, lt, sc, ls, out):
                 kd, dh = _scene_hit(g, dm, te, mount_h, wall_m[j], wall[j, 1])
             idx = r * nc + j
             slant = dh / ce if kd != H_NONE else _INF
-            wk, slant_w = lidar_point_weather(weather, fog_range, slant, idx, keys, rain[0],
-                                              rain[1], rain[2], rain[3])  # fmt: skip
+            wk, slant_w = lidar_point_weather(weather, fog_range, slant, idx, keys, rain)
             if wk == 1 or (wk == 0 and (kd == H_NONE or dh < dmin)):
                 points[r, j, 0] = 0.0
                 points[r, j, 1] = 0.0

@@ -27,6 +27,7 @@ none come from farther. Every draw hashes (episode seed, step, stream, index).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -55,6 +56,35 @@ _HEADLIGHT_PITCH = math.radians(3.0)  # their aim below the horizontal
 _FOG_FADE = 0.7  # LiDAR returns start to fade at this share of the fog range
 
 
+class LitPoint(NamedTuple):
+    """A surface point that the camera lights (float64 scalars; :func:`headlight` and the
+    camera's ``_light``)."""
+
+    nwx: float
+    """world-frame unit normal"""
+    nwy: float
+    nwz: float
+    qx: float
+    """[m] the point, robot frame"""
+    qy: float
+    qz: float
+    nrx: float
+    """robot-frame horizontal normal"""
+    nry: float
+
+
+class Headlights(NamedTuple):
+    """The robot's headlights (float64 scalars, from the camera's
+    :class:`~.camera.RawCameraTables`)."""
+
+    cam_x: float
+    """[m] where they are (the robot's front, the camera's x)"""
+    tan_outer: float
+    """tan of the beam's horizontal half-angle"""
+    tan_inner: float
+    """tan of where the beam's soft horizontal edge starts"""
+
+
 @njit(cache=True, inline="always")
 def smoothstep(e0, e1, x):
     t = min(max((x - e0) / (e1 - e0), 0.0), 1.0)
@@ -70,13 +100,23 @@ def fog_keep(dist, visibility):
 
 
 @njit(cache=True)
-def headlight(app, cam_x, qx, qy, qz, nx, ny, nz, tan_outer, tan_inner):
-    """Headlight illuminance at the robot-frame point (qx, qy, qz) of normal (nx, ny, nz).
+def headlight(app, pt, beams):
+    """Headlight illuminance at a :class:`LitPoint`: its robot-frame point q, of normal
+    (nrx, nry, nwz); ``beams``: the :class:`Headlights`.
 
     A low beam: wide (``tan_outer``, ``tan_inner``: the horizontal half-angle and where its
     soft edge starts) and flat (from 2 deg above to 14 deg below its aim, 3 deg down), with
     a weak spill outside; falling as ``1 / (1 + (d / R)^2)``; Lambert with a floor of 0.25.
     """
+    cam_x = beams.cam_x
+    tan_outer = beams.tan_outer
+    tan_inner = beams.tan_inner
+    qx = pt.qx
+    qy = pt.qy
+    qz = pt.qz
+    nx = pt.nrx
+    ny = pt.nry
+    nz = pt.nwz
     if app[A_HEADLIGHT] <= 0.0:
         return 0.0
     vx = qx - cam_x
@@ -142,14 +182,19 @@ def lidar_weather_keys(seed, step):
 
 
 @njit(cache=True, inline="always")
-def lidar_point_weather(weather, fog_range, slant, index, keys, dropout, spurious, spur_min,
-                        spur_max):  # fmt: skip
+def lidar_point_weather(weather, fog_range, slant, index, keys, rain):
     """What weather does to the return at ``slant`` [m] (inf: none) of point ``index``.
 
     :param keys: from :func:`lidar_weather_keys`.
+    :param rain: float64 [4] the rain model (:class:`~.appearance.RawLook`'s): dropout,
+        spurious, spurious_min, spurious_max.
     :returns: (kind, slant): kind 0 kept, 1 dropped, 2 replaced by a spurious near return
         at the returned slant range (rain drops also return where the beam found nothing).
     """
+    dropout = rain[0]
+    spurious = rain[1]
+    spur_min = rain[2]
+    spur_max = rain[3]
     if weather == 2:  # fog: fades out over the last 30 % of its range
         if slant > fog_range:
             return 1, slant
