@@ -11,6 +11,7 @@ and the goal (:func:`_discs`), pedestrians of the start.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -180,13 +181,28 @@ class EpisodeLayout:
         standing = np.zeros(M, bool)
         vpref = np.zeros(M, np.float64)
         ignore = np.zeros(M, bool)
-        failed = _place_pedestrian_spots(
-            rng, M, n_route, density, seg_lo, half_lane if density else 0.0,
-            pts, normals, s0, s1, clearance, r_lo, r_hi - r_lo, v_lo, v_hi - v_lo,
-            sc.ped_standing_fraction, sc.ped_ignore_robot_fraction, min(n_pts - 1, 12),
-            area, cfg.max_spawn_attempts, placed, standing, vpref, ignore, perm_home,
-            perm_fallback, float(band),
-        )  # fmt: skip
+        rule = SpotRule(
+            n_route,
+            density,
+            seg_lo,
+            half_lane if density else 0.0,
+            min(n_pts - 1, 12),
+            float(band),
+            cfg.max_spawn_attempts,
+            perm_home,
+            perm_fallback,
+        )
+        traits = PedTraits(
+            r_lo,
+            r_hi - r_lo,
+            v_lo,
+            v_hi - v_lo,
+            sc.ped_standing_fraction,
+            sc.ped_ignore_robot_fraction,
+        )
+        out = PlacedPeds(placed, standing, vpref, ignore)
+        spots = RouteSpots(pts, normals, s0, s1, clearance)
+        failed = _place_pedestrian_spots(rng, M, spots, rule, traits, area, out)
         if failed >= 0:
             raise SpawnError(
                 f"could not place pedestrian {failed + 1} of {M} on {sc.town} after "
@@ -221,15 +237,70 @@ def _discs(head, xy, r) -> np.ndarray:
     return np.concatenate([head, tail])
 
 
+class RouteSpots(NamedTuple):
+    """The spots a pedestrian may be drawn around: the route and the robot's start,
+    read only."""
+
+    pts: np.ndarray  #: float64 [K, 2] the route's points [m]
+    normals: np.ndarray  #: float64 [K, 2] the route's unit normals at them
+    s0: float  #: the robot's start x [m]
+    s1: float  #: the robot's start y [m]
+    clearance: float  #: no pedestrian within this of the start [m]
+
+
+class SpotDraw(NamedTuple):
+    """One drawn spot: ``pts[k] + a * (bx, by)``, with (bx, by) the route normal at k
+    when ``on_normal``."""
+
+    k: int  #: int64 index of the route point
+    a: float  #: float64 offset [m]
+    bx: float  #: float64 unit direction x (unused when ``on_normal``)
+    by: float  #: float64 unit direction y (unused when ``on_normal``)
+    on_normal: bool  #: offset along the route normal at k
+
+
+class SpotRule(NamedTuple):
+    """Where a new episode's pedestrians are drawn (:func:`_place_pedestrian_spots`)."""
+
+    n_route: int  #: int64 the first ``n_route`` are drawn across the route
+    density: bool  #: all on the density sweep's segment
+    seg_lo: float  #: float64 the segment's first route point (as an arc length) [m]
+    half_lane: float  #: float64 the segment's offset from the route [m] (0.0 off the sweep)
+    k_lo: int  #: int64 the first route point of the across-the-route draws
+    band: float  #: float64 half-width of the across-the-route band [m]
+    max_attempts: int  #: int64 draws per pedestrian (and per fallback)
+    perm: int  #: int64 highest walk level of a spot
+    perm_fallback: int  #: int64 highest walk level of the fallback draws
+
+
+class PedTraits(NamedTuple):
+    """The uniform draws of a pedestrian's radius and speed, the shares that stand and
+    that ignore the robot (all float64)."""
+
+    r_lo: float  #: smallest radius [m]
+    r_span: float  #: largest minus smallest radius [m]
+    v_lo: float  #: smallest preferred speed [m/s]
+    v_span: float  #: largest minus smallest preferred speed [m/s]
+    f_stand: float  #: share standing
+    f_ignore: float  #: share ignoring the robot
+
+
+class PlacedPeds(NamedTuple):
+    """What :func:`_place_pedestrian_spots` writes, per pedestrian [M] (out)."""
+
+    placed: np.ndarray  #: float64 [M, 3] x, y, r [m]
+    standing: np.ndarray  #: bool [M]
+    vpref: np.ndarray  #: float64 [M] preferred speed [m/s] (0 when standing)
+    ignore: np.ndarray  #: bool [M] ignores the robot
+
+
 @njit(cache=True)
-def _place_pedestrian_spots(
-    rng, M, n_route, density, seg_lo, half_lane, pts, normals, s0, s1, clearance,
-    r_lo, r_span, v_lo, v_span, f_stand, f_ignore, k_lo, area, max_attempts,
-    placed, standing, vpref, ignore, perm, perm_fallback, band,
-):  # fmt: skip
+def _place_pedestrian_spots(rng, M, spots, rule, traits, area, out):
     """Draw and place the M pedestrians of a new episode from ``rng`` (a NumPy Generator:
-    Numba's draws are NumPy's, from the same state). Per pedestrian: its radius, then
-    spots until one is free (``_ped_spot_free`` in ``area``, a
+    Numba's draws are NumPy's, from the same state) around ``spots`` (a
+    :class:`RouteSpots`), by ``rule`` (a :class:`SpotRule`) and ``traits`` (a
+    :class:`PedTraits`), into ``out`` (a :class:`PlacedPeds`). Per pedestrian: its radius,
+    then spots until one is free (``_ped_spot_free`` in ``area``, a
     :class:`~drlth.sim.kernels.SpawnArea`, on walk levels 1..``perm``; when
     ``perm_fallback`` differs, ``max_attempts`` more on levels 1..``perm_fallback``, then
     ``max_attempts`` more anywhere walkable): on the
@@ -238,6 +309,10 @@ def _place_pedestrian_spots(
     speed, ignoring the robot. Uniforms are ``low + (high - low) * random()``, which is
     what ``Generator.uniform`` computes. Returns -1, or the index of the pedestrian that
     found no spot in ``max_attempts``."""
+    pts = spots.pts
+    n_route, density, seg_lo, half_lane, k_lo, band, max_attempts, perm, perm_fallback = rule
+    r_lo, r_span, v_lo, v_span, f_stand, f_ignore = traits
+    placed, standing, vpref, ignore = out
     n_pts = pts.shape[0]
     two_pi = 2 * np.pi
     for i in range(M):
@@ -270,10 +345,7 @@ def _place_pedestrian_spots(
                 by = math.sin(ang)
                 a = 3.0 + 17.0 * rng.random()
                 on_normal = False
-            if _ped_spot_free(
-                k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r, area, placed, i,
-                pm,
-            ):  # fmt: skip
+            if _ped_spot_free(SpotDraw(k, a, bx, by, on_normal), spots, r, area, placed, i, pm):
                 ok = True
                 break
         if not ok:
@@ -286,13 +358,14 @@ def _place_pedestrian_spots(
 
 
 @njit(cache=True)
-def _ped_spot_free(
-    k, a, bx, by, on_normal, pts, normals, s0, s1, clearance, r, area, placed, i, perm,
-):  # fmt: skip
-    """Whether pedestrian i of radius r fits at pts[k] + a * (bx, by) (with (bx, by) the
-    route normal at k when ``on_normal``): outside the robot's start clearance and free in
+def _ped_spot_free(draw, spots, r, area, placed, i, perm):
+    """Whether pedestrian i of radius r fits at the spot ``draw`` (a :class:`SpotDraw`:
+    pts[k] + a * (bx, by), with (bx, by) the route normal at k when ``on_normal``) of
+    ``spots`` (a :class:`RouteSpots`): outside the robot's start clearance and free in
     ``area`` (:func:`~drlth.sim.kernels.disc_free`). On success the spot goes into
     ``placed[i]``."""
+    k, a, bx, by, on_normal = draw
+    pts, normals, s0, s1, clearance = spots
     if on_normal:
         bx = normals[k, 0]
         by = normals[k, 1]

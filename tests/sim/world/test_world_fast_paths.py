@@ -128,7 +128,7 @@ def test_pack_primitives_kernel_equals_the_array_code():
 
 
 def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
-    from drlth.sim.layout import _ped_spot_free
+    from drlth.sim.layout import RouteSpots, SpotDraw, _ped_spot_free
 
     env = make_vec("DRLTH/Town02-Task2-v0", 2, history=1)
     env.reset(seed=1)
@@ -141,6 +141,7 @@ def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
     statics = np.ascontiguousarray(w.static_box[0, w.static_active[0]])
     veh_pos, veh_active = w.traffic.veh_pos[0], w.traffic.veh_active[0]
     area = SpawnArea(w.walkable, w.ox, w.oy, w.res, statics, veh_pos, veh_active)
+    spots = RouteSpots(pts, normals, s0, s1, w.config.spawn_clearance_m)
     rng = np.random.default_rng(3)
     placed = np.zeros((40, 3))
     n = 0
@@ -162,10 +163,8 @@ def test_ped_spot_kernel_equals_the_python_arithmetic_and_checks():
         want = np.hypot(p0 - s0, p1 - s1) >= w.config.spawn_clearance_m and disc_free(
             p0, p1, r, area, placed, n
         )
-        got = _ped_spot_free(
-            k, a, bx, by, on_normal, pts, normals, s0, s1, w.config.spawn_clearance_m, r,
-            area, placed, n, 255,
-        )  # fmt: skip
+        draw = SpotDraw(k, a, bx, by, on_normal)
+        got = _ped_spot_free(draw, spots, r, area, placed, n, 255)
         assert got == want
         outcomes[int(got)] += 1
         if got:
