@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -140,13 +141,74 @@ def _guard(vx, vy, ex, ey, gap, share, dt):
     return vx, vy
 
 
+class SocialAgents(NamedTuple):
+    """The pedestrians of :func:`_social_force_kernel` (:class:`~drlth.sim.crowd.orca.CrowdInputs`'
+    arrays), read only: E environments, M pedestrians."""
+
+    pos: np.ndarray  #: float32 [E, M, 2] [m]
+    vel: np.ndarray  #: float32 [E, M, 2] old velocities [m/s]
+    pref: np.ndarray  #: float32 [E, M, 2] preferred velocities [m/s]
+    radius: np.ndarray  #: float32 [E, M] [m]
+    max_speed: np.ndarray  #: float32 [E, M] [m/s]
+    active: np.ndarray  #: bool [E, M]
+    ignore_robot: np.ndarray  #: bool [E, M] the pedestrian does not see external agent 0
+
+
+class ExternalAgents(NamedTuple):
+    """The non-cooperating agents of :func:`_social_force_kernel` (index 0: the robot),
+    read only: E environments, Mx agents."""
+
+    pos: np.ndarray  #: float32 [E, Mx, 2] [m]
+    vel: np.ndarray  #: float32 [E, Mx, 2] [m/s]
+    radius: np.ndarray  #: float32 [E, Mx] [m]
+    active: np.ndarray  #: bool [E, Mx]
+
+
+class SocialPolygons(NamedTuple):
+    """The obstacle polygons of :func:`_social_force_kernel`: the
+    :class:`~drlth.sim.crowd.obstacles.ObstacleSet` arrays it reads (V vertices per env),
+    read only."""
+
+    point: np.ndarray  #: float32 [E, V, 2] vertex position [m]
+    next: np.ndarray  #: int32 [E, V] the edge's end vertex
+    polygon: np.ndarray  #: int32 [E, V] polygon id of the vertex
+    closed: np.ndarray  #: bool [E, V] the polygon has an interior
+    count: np.ndarray  #: int32 [E] vertices per env
+
+
+class SocialForceCoefs(NamedTuple):
+    """:class:`SocialForceParams` as the kernel takes them (all float64)."""
+
+    tau: float  #: relaxation time [s]
+    a_ped: float  #: pedestrian repulsion A [m/s^2]
+    lam: float  #: lambda [s]
+    gamma: float  #: B = gamma |D|
+    n_ang: float  #: angular decay n
+    n_prime: float  #: angular decay n'
+    a_obs: float  #: obstacle repulsion A_W [m/s^2]
+    sigma: float  #: obstacle range sigma [m]
+    cutoff: float  #: neighbour gap cut-off [m]
+    dt: float  #: time step [s]
+
+    @classmethod
+    def of(cls, p: SocialForceParams) -> SocialForceCoefs:
+        """The coefficients of ``p``, as float64."""
+        return cls(
+            float(p.tau), float(p.ped_factor), float(p.lambda_importance), float(p.gamma),
+            float(p.n), float(p.n_prime), float(p.obstacle_factor), float(p.obstacle_sigma),
+            float(p.neighbor_dist), float(p.dt),
+        )  # fmt: skip
+
+
 @njit(cache=True)
-def _social_force_kernel(
-    pos, vel, pref, radius, max_speed, active,
-    ext_pos, ext_vel, ext_radius, ext_active, ignore_robot,
-    o_pt, o_next, o_polygon, o_closed, o_count,
-    tau, a_ped, lam, gamma, n_ang, n_prime, a_obs, sigma, cutoff, dt, out,
-):  # fmt: skip
+def _social_force_kernel(peds, ext, polys, coefs, out):
+    """New social-force velocities of every pedestrian into ``out`` (float32 [E, M, 2]):
+    ``peds`` :class:`SocialAgents`, ``ext`` :class:`ExternalAgents`, ``polys``
+    :class:`SocialPolygons`, ``coefs`` :class:`SocialForceCoefs`."""
+    pos, vel, pref, radius, max_speed, active, ignore_robot = peds
+    ext_pos, ext_vel, ext_radius, ext_active = ext
+    o_pt, o_next, o_polygon, o_closed, o_count = polys
+    tau, a_ped, lam, gamma, n_ang, n_prime, a_obs, sigma, cutoff, dt = coefs
     n_env, n_agent = pos.shape[0], pos.shape[1]
     n_ext = ext_pos.shape[1]
     n_vert = o_pt.shape[1]
@@ -328,15 +390,13 @@ def social_force_velocities(
         # Every agent must see its neighbours' old velocities: never write in place.
         out = np.empty_like(pos)
     o = obstacles
-    p = params
     _social_force_kernel(
-        pos, vel, pref_vel, radius, max_speed, active,
-        ext_pos, ext_vel, ext_radius, ext_active, ped_ignore_robot,
-        o.point, o.next, o.polygon, o.closed, o.count,
-        float(p.tau), float(p.ped_factor), float(p.lambda_importance), float(p.gamma),
-        float(p.n), float(p.n_prime), float(p.obstacle_factor), float(p.obstacle_sigma),
-        float(p.neighbor_dist), float(p.dt), out,
-    )  # fmt: skip
+        SocialAgents(pos, vel, pref_vel, radius, max_speed, active, ped_ignore_robot),
+        ExternalAgents(ext_pos, ext_vel, ext_radius, ext_active),
+        SocialPolygons(o.point, o.next, o.polygon, o.closed, o.count),
+        SocialForceCoefs.of(params),
+        out,
+    )
     if result is not None and result is not out:
         result[...] = out
         return result
