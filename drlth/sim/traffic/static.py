@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -90,16 +90,45 @@ def boxes_overlap(a: np.ndarray, b: np.ndarray, inflate: float = 0.0) -> bool:
     return True
 
 
+class Box(NamedTuple):
+    """One oriented box, all float64: the kernels' form of a (cx, cy, yaw, hl, hw) row."""
+
+    cx: float  #: centre x [m]
+    cy: float  #: centre y [m]
+    yaw: float  #: [rad]
+    hl: float  #: half-length [m]
+    hw: float  #: half-width [m]
+
+
+class StaticRule(NamedTuple):
+    """The obstacle of one :func:`_static_candidate` draw and the placement rules
+    (:class:`StaticParams`)."""
+
+    parked: bool  #: a parked car (else a barrier)
+    hl: float  #: float64 half-length [m]
+    hw: float  #: float64 half-width [m]
+    lane_clearance: float  #: float64 [m]
+    barrier_intrusion: float  #: float64 [m]
+    inflate: float  #: float64 half the spacing between two obstacles [m]
+
+
+class StaticRaster(NamedTuple):
+    """The town raster :func:`_static_candidate` checks a box against, read only."""
+
+    surface: np.ndarray  #: uint8 [Y, X] surface codes
+    allowed: np.ndarray  #: bool [Y, X] cells a static obstacle may cover
+    ox: float  #: float64 grid origin x [m]
+    oy: float  #: float64 grid origin y [m]
+    res: float  #: float64 grid cell size [m]
+
+
 def _box_cells_ok(box: np.ndarray, allowed: np.ndarray, origin: np.ndarray, res: float) -> bool:
     # every sample of the box (spacing <= res/2) on an allowed cell of the raster
     cx, cy, yaw, hl, hw = (float(v) for v in box)
     nu = max(int(math.ceil(2 * hl / (0.5 * res))), 1) + 1
     nv = max(int(math.ceil(2 * hw / (0.5 * res))), 1) + 1
-    return bool(
-        _box_cells_kernel(
-            cx, cy, yaw, hl, hw, nu, nv, allowed, float(origin[0]), float(origin[1]), res
-        )
-    )
+    box = Box(cx, cy, yaw, hl, hw)
+    return bool(_box_cells_kernel(box, nu, nv, allowed, float(origin[0]), float(origin[1]), res))
 
 
 @njit(cache=True)
@@ -115,8 +144,10 @@ def _linspace_at(start, stop, num, k):
 
 
 @njit(cache=True)
-def _box_cells_kernel(cx, cy, yaw, hl, hw, nu, nv, allowed, ox, oy, res):
-    # the samples of an nu x nv grid over the box; False at the first one off the allowed cells
+def _box_cells_kernel(box, nu, nv, allowed, ox, oy, res):
+    # the samples of an nu x nv grid over the box (a Box); False at the first one off the
+    # allowed cells
+    cx, cy, yaw, hl, hw = box
     c = math.cos(yaw)
     s = math.sin(yaw)
     ny, nx = allowed.shape
@@ -145,8 +176,10 @@ def _box_cells_kernel(cx, cy, yaw, hl, hw, nu, nv, allowed, ox, oy, res):
 
 
 @njit(cache=True)
-def _boxes_overlap_kernel(a0, a1, a2, a3, a4, b0, b1, b2, b3, b4, inflate):
-    # boxes_overlap on scalars, the same operations in the same order
+def _boxes_overlap_kernel(a, b, inflate):
+    # boxes_overlap on two Box, the same operations in the same order
+    a0, a1, a2, a3, a4 = a
+    b0, b1, b2, b3, b4 = b
     ca = math.cos(a2)
     sa = math.sin(a2)
     cb = math.cos(b2)
@@ -184,13 +217,15 @@ def _clip(x, lo, hi):
 
 
 @njit(cache=True)
-def _static_candidate(
-    lane, s, parked, hl, hw, lane_clearance, barrier_intrusion, inflate,
-    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width,
-    surface, allowed, ox, oy, res, placed, n_placed, kc,
-):  # fmt: skip
-    """The box of one draw (lane, s) and whether it passes every check of
-    :func:`place_static_obstacles` (lane edge, raster, spacing, keep-clear discs)."""
+def _static_candidate(lane, s, rule, lanes, raster, placed, n_placed, kc):
+    """The box of one draw (lane, s) of the obstacle ``rule`` (a :class:`StaticRule`) on
+    ``lanes`` (a :class:`~drlth.sim.state.LaneArrays`) and whether it passes every check of
+    :func:`place_static_obstacles` (lane edge, ``raster`` (a :class:`StaticRaster`),
+    spacing to the first ``n_placed`` rows of ``placed`` (float64 [N, 5] boxes),
+    keep-clear discs ``kc`` (float64 [K, 3] x, y, r))."""
+    parked, hl, hw, lane_clearance, barrier_intrusion, inflate = rule
+    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width = lanes[:5]
+    surface, allowed, ox, oy, res = raster
     j = point_index(lane_offsets, lane_s, lane, s)
     x, y, yaw, lw = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
     nx = -math.sin(yaw)
@@ -211,11 +246,8 @@ def _static_candidate(
     cy = y - off * ny
     # (the checks are pure, so their order does not change the outcome: cheapest first)
     for q in range(n_placed):
-        if _boxes_overlap_kernel(
-            cx, cy, yaw, hl, hw,
-            placed[q, 0], placed[q, 1], placed[q, 2], placed[q, 3], placed[q, 4],
-            inflate,
-        ):  # fmt: skip
+        other = Box(placed[q, 0], placed[q, 1], placed[q, 2], placed[q, 3], placed[q, 4])
+        if _boxes_overlap_kernel(Box(cx, cy, yaw, hl, hw), other, inflate):
             return False, 0.0, 0.0, 0.0
     if kc.shape[0]:
         ca = math.cos(yaw)
@@ -231,7 +263,7 @@ def _static_candidate(
                 return False, 0.0, 0.0, 0.0
     nu = max(int(math.ceil(2 * hl / (0.5 * res))), 1) + 1
     nv = max(int(math.ceil(2 * hw / (0.5 * res))), 1) + 1
-    if not _box_cells_kernel(cx, cy, yaw, hl, hw, nu, nv, allowed, ox, oy, res):
+    if not _box_cells_kernel(Box(cx, cy, yaw, hl, hw), nu, nv, allowed, ox, oy, res):
         return False, 0.0, 0.0, 0.0
     return True, cx, cy, yaw
 
@@ -295,8 +327,8 @@ def place_static_obstacles(
     if "lane_length" not in lane_draws:
         lane_draws["lane_length"] = graph.lane_length.tolist()
     lane_length = lane_draws["lane_length"]
-    g = graph
-    lane_arrays = (g.lane_offsets, g.lane_xy, g.lane_s, g.lane_yaw, g.lane_width)
+    lane_arrays = graph.arrays()
+    raster = StaticRaster(surface, allowed, ox, oy, res)
 
     kinds = [("parked car", p.parked_length, p.parked_width, p.parked_height)] * n_parked
     kinds += [("barrier", p.barrier_length, p.barrier_width, p.barrier_height)] * n_barriers
@@ -321,15 +353,16 @@ def place_static_obstacles(
             raise SpawnError(f"cannot place {what} {count[what]} of {total}: no lane long enough")
         n_placed = len(heights)
         lo = p.end_margin + hl
+        rule = StaticRule(
+            what == "parked car", hl, hw, p.lane_clearance, p.barrier_intrusion, 0.5 * p.spacing
+        )
         for _ in range(p.max_attempts):
             lane = lanes[draw_lane(rng)]
             s = float(rng.uniform(lo, lane_length[lane] - lo))
             # the checks of the loop this replaced, one Numba call (_static_candidate)
             ok, cx, cy, yaw = _static_candidate(
-                lane, s, what == "parked car", hl, hw, p.lane_clearance, p.barrier_intrusion,
-                0.5 * p.spacing, *lane_arrays, surface, allowed, ox, oy, res,
-                placed, n_placed, kc,
-            )  # fmt: skip
+                lane, s, rule, lane_arrays, raster, placed, n_placed, kc
+            )
             if ok:
                 placed[n_placed] = (cx, cy, yaw, hl, hw)
                 heights.append(height)

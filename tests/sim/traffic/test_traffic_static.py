@@ -204,13 +204,14 @@ def _reference_candidate(graph, surface, allowed, origin, res, p, lane, s, parke
 
 def test_static_candidate_kernel_matches_the_numpy_checks():
     from drlth.maps import load_town
-    from drlth.sim.traffic.static import _static_candidate, _town_tables
+    from drlth.sim.traffic.static import StaticRaster, StaticRule, _static_candidate, _town_tables
 
     town = load_town("Town02")
     surface = np.asarray(town.surface)
     graph, allowed, _ = _town_tables(town, surface)
     origin = np.asarray(town.origin, np.float64)
     res = float(town.resolution)
+    raster = StaticRaster(surface, allowed, float(origin[0]), float(origin[1]), res)
     p = StaticParams()
     rng = np.random.default_rng(5)
     placed = np.zeros((40, 5))
@@ -227,11 +228,10 @@ def test_static_candidate_kernel_matches_the_numpy_checks():
         )
         hl, hw = (0.5 * p.parked_length, 0.5 * p.parked_width) if parked else (
             0.5 * p.barrier_length, 0.5 * p.barrier_width)  # fmt: skip
+        rule = StaticRule(parked, hl, hw, p.lane_clearance, p.barrier_intrusion, 0.5 * p.spacing)
         ok, cx, cy, yaw = _static_candidate(
-            lane, s, parked, hl, hw, p.lane_clearance, p.barrier_intrusion, 0.5 * p.spacing,
-            graph.lane_offsets, graph.lane_xy, graph.lane_s, graph.lane_yaw, graph.lane_width,
-            surface, allowed, float(origin[0]), float(origin[1]), res, placed, n_placed, kc,
-        )  # fmt: skip
+            lane, s, rule, graph.arrays(), raster, placed, n_placed, kc
+        )
         assert ok == (want is not None)
         if ok:
             hits += 1
@@ -243,7 +243,7 @@ def test_static_candidate_kernel_matches_the_numpy_checks():
 
 
 def test_boxes_overlap_kernel_matches_boxes_overlap():
-    from drlth.sim.traffic.static import _boxes_overlap_kernel
+    from drlth.sim.traffic.static import Box, _boxes_overlap_kernel
 
     rng = np.random.default_rng(2)
     both = [0, 0]
@@ -252,7 +252,7 @@ def test_boxes_overlap_kernel_matches_boxes_overlap():
         b = np.r_[rng.uniform(-5, 5, 2), rng.uniform(-4, 4), rng.uniform(0.1, 3, 2)]
         inflate = float(rng.uniform(0, 0.5))
         want = boxes_overlap(a, b, inflate)
-        assert _boxes_overlap_kernel(*a, *b, inflate) == want
+        assert _boxes_overlap_kernel(Box(*a), Box(*b), inflate) == want
         both[int(want)] += 1
     assert min(both) > 100
 
