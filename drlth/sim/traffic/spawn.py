@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -92,16 +92,38 @@ def _py_min(a, b):
     return b if b < a else a
 
 
+class SpawnRule(NamedTuple):
+    """The agents of one :func:`_spawn` call as :func:`_lane_candidate` takes them (all
+    float64 but ``cyclist``)."""
+
+    cyclist: bool  #: on the cyclists' riding line (else the lane centre)
+    radius: float  #: the cyclist's radius [m] (0.0 for vehicles)
+    edge_margin: float  #: the cyclist's margin to the lane edge [m] (0.0 for vehicles)
+    half_length: float  #: [m]
+    near: float  #: too close to any agent placed within this [m]
+    far: float  #: too close to one heading the same way within this [m]
+
+
+class PlacedAgents(NamedTuple):
+    """The agents of a :func:`_spawn` call placed so far (the first n rows), read only."""
+
+    xs: np.ndarray  #: float64 [N] x [m]
+    ys: np.ndarray  #: float64 [N] y [m]
+    yaws: np.ndarray  #: float64 [N] [rad]
+
+
 @njit(cache=True)
-def _lane_candidate(
-    lane, s, cyclist, radius, edge_margin, half_length,
-    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, kc, xs, ys, yaws, n, near, far,
-):  # fmt: skip
-    """(status, x, y, yaw, d) of a draw (lane, s): its pose on the riding line (lateral
-    offset d, :func:`cyclist_offset` for cyclists, 0 for vehicles), with the arithmetic
-    of the Python loop it replaced, and whether it is free: status 1 when it touches a
-    keep-clear disc, else that of :func:`_gap_check` against the n agents placed so far
-    (0 free, 1 too close, 2 undecided)."""
+def _lane_candidate(lane, s, rule, lanes, kc, placed, n):
+    """(status, x, y, yaw, d) of a draw (lane, s) of the agents ``rule`` (a
+    :class:`SpawnRule`) on ``lanes`` (a :class:`~drlth.sim.state.LaneArrays`): its pose on
+    the riding line (lateral offset d, :func:`cyclist_offset` for cyclists, 0 for
+    vehicles), with the arithmetic of the Python loop it replaced, and whether it is free:
+    status 1 when it touches a keep-clear disc of ``kc`` (float64 [K, 3] x, y, r), else
+    that of :func:`_gap_check` against the n agents of ``placed`` (a
+    :class:`PlacedAgents`) placed so far (0 free, 1 too close, 2 undecided)."""
+    cyclist, radius, edge_margin, half_length, near, far = rule
+    lane_offsets, lane_xy, lane_s, lane_yaw, lane_width = lanes[:5]
+    xs, ys, yaws = placed
     j = point_index(lane_offsets, lane_s, lane, s)
     x, y, yaw, w = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
     d = 0.0
@@ -175,21 +197,19 @@ def _spawn(
     if n > 0 and len(lanes) == 0:
         raise SpawnError(f"cannot place {what}: no lane is long enough (or all are in junctions)")
     kc = _keep_clear_array(keep_clear)
-    g = graph
-    lane_arrays = (g.lane_offsets, g.lane_xy, g.lane_s, g.lane_yaw, g.lane_width)
+    lane_arrays = graph.arrays()
     radius, edge_margin = (0.0, 0.0) if cyclist is None else (cyclist.radius, cyclist.edge_margin)
     near, far = 2.0 * half_length + 0.5, min_gap + 2.0 * half_length
+    rule = SpawnRule(cyclist is not None, radius, edge_margin, half_length, near, far)
     out_lane, out_s, out_xy, out_yaw, out_d = [], [], [], [], []
     xs, ys, yaws = np.zeros(n), np.zeros(n), np.zeros(n)
+    placed = PlacedAgents(xs, ys, yaws)
     for k in range(n):
         for _ in range(max_attempts):
             lane = lanes[draw_lane(rng)]
             length = lane_length[lane]
             s = float(rng.uniform(half_length, length - half_length))
-            gap, x, y, yaw, d = _lane_candidate(
-                lane, s, cyclist is not None, radius, edge_margin, half_length,
-                *lane_arrays, kc, xs, ys, yaws, k, near, far,
-            )  # fmt: skip
+            gap, x, y, yaw, d = _lane_candidate(lane, s, rule, lane_arrays, kc, placed, k)
             if gap == 2:  # the exact test, as it always was
                 gap = 0
                 for j in range(k):
