@@ -40,6 +40,7 @@ from drlth.sim.geometry import disc_box_distance
 from drlth.sim.traffic.lanes import (
     CLASS_CYCLIST,
     CLASS_VEHICLE,
+    PathStart,
     choose_successor,
     lane_pose_at,
     point_index,
@@ -77,7 +78,7 @@ from drlth.sim.traffic.params import (
     V_WHEELBASE_RATIO,
 )
 
-# _collect's ``alongside``: numpy booleans, not literals (a literal would compile the
+# Corridor.alongside: numpy booleans, not literals (a literal would compile the
 # candidate search once for the vehicles and once for the cyclists)
 _AHEAD = np.bool_(False)
 _ALONGSIDE = np.bool_(True)
@@ -163,10 +164,21 @@ def _box_extent(oc, os_, hl, hw, tc, ts):
     return hl * c + hw * s, hl * s + hw * c
 
 
+class Corridor(NamedTuple):
+    """Whose corridor :func:`_collect` searches, and how wide."""
+
+    ego_cls: int  #: the ego's class (``CLASS_VEHICLE``, ``CLASS_CYCLIST``), not an obstacle
+    ego_idx: int  #: int64 the ego's index in its class
+    reach: float  #: float64 pre-filter margin around the path samples' bounding box [m]
+    lat_keep: float  #: float64 an obstacle counts when its |lat| - extent is below this [m]
+    alongside: np.bool_  #: bool also an obstacle whose far end is still ahead
+
+
 @njit(cache=True)
-def _collect(e, ego_cls, ego_idx, reach, lat_keep, alongside, n, veh, cyc, obst, scr):
+def _collect(e, corridor, n, veh, cyc, obst, scr):
     """Fill the candidate rows of ``scr.cand`` with every obstacle ahead on the path (the
-    first ``n`` samples of ``scr.path``) whose |lat| - extent < lat_keep.
+    first ``n`` samples of ``scr.path``) whose |lat| - extent < lat_keep (``corridor``: a
+    :class:`Corridor`).
 
     Returns the number of candidates. ``reach``: pre-filter margin [m] around the
     bounding box of the path samples. ``scr.src`` gets the vehicle index of a
@@ -175,6 +187,7 @@ def _collect(e, ego_cls, ego_idx, reach, lat_keep, alongside, n, veh, cyc, obst,
     obstacle whose far end is still ahead (along + extent > 0) counts too.
     ``veh`` / ``cyc``: the traffic groups; ``obst``: :class:`Obstacles`.
     """
+    ego_cls, ego_idx, reach, lat_keep, alongside = corridor
     px, py, pd = scr.path[0], scr.path[1], scr.path[2]
     cand = scr.cand
     c_along, c_lat, c_et, c_en, c_v = cand[0], cand[1], cand[2], cand[3], cand[4]
@@ -405,27 +418,10 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
         yaw = float(veh_yaw[e, i])
         ex = float(veh_pos[e, i, 0])
         ey = float(veh_pos[e, i, 1])
-        n, dead = sample_path(
-            lane_offsets,
-            lane_xy,
-            lane_s,
-            lane_yaw,
-            lane_width,
-            lane_length,
-            succ_offsets,
-            succ,
-            seed,
-            CLASS_VEHICLE,
-            i,
-            veh_lane[e, i],
-            float(veh_s[e, i]),
-            veh_nchg[e, i],
-            vp[V_SAMPLE_STEP],
-            kv,
-            px,
-            py,
-            pd,
+        start = PathStart(
+            seed, CLASS_VEHICLE, i, veh_lane[e, i], float(veh_s[e, i]), veh_nchg[e, i]
         )
+        n, dead = sample_path(lanes, start, vp[V_SAMPLE_STEP], kv, scr.path)
         # pure pursuit towards the path point l_d ahead of the rear axle
         ld = max(vp[V_PURSUIT_MIN], vp[V_PURSUIT_GAIN] * v)
         target = max(ld - 0.5 * wb, 0.5)
@@ -452,19 +448,10 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
         ms = vp[V_MAX_STEER]
         steer_v[i] = min(max(steer, -ms), ms)
         # IDM behind the most constraining obstacle in the corridor
-        m = _collect(
-            e,
-            CLASS_VEHICLE,
-            i,
-            hw + vp[V_CORRIDOR_MARGIN] + 3.5,
-            hw + vp[V_CORRIDOR_MARGIN],
-            _AHEAD,
-            n,
-            veh,
-            cyc,
-            obst,
-            scr,
+        corridor = Corridor(
+            CLASS_VEHICLE, i, hw + vp[V_CORRIDOR_MARGIN] + 3.5, hw + vp[V_CORRIDOR_MARGIN], _AHEAD
         )
+        m = _collect(e, corridor, n, veh, cyc, obst, scr)
         v0 = veh_vdes[e, i]
         acc = idm_accel(v, v0, math.inf, 0.0, a_v, b_v, 0.0, 0.0, vp[V_DELTA])
         gmin = math.inf
@@ -548,9 +535,6 @@ def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
     kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
     a_c = cp[C_ACCEL]
     b_c = cp[C_DECEL]
-    px = scr.path[0]
-    py = scr.path[1]
-    pd = scr.path[2]
     c_along = scr.cand[0]
     c_lat = scr.cand[1]
     c_et = scr.cand[2]
@@ -569,43 +553,15 @@ def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
         d = float(cyc_d[e, i])
         j = point_index(lane_offsets, lane_s, lane, s)
         cx, cy, _, w = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
-        n, dead = sample_path(
-            lane_offsets,
-            lane_xy,
-            lane_s,
-            lane_yaw,
-            lane_width,
-            lane_length,
-            succ_offsets,
-            succ,
-            seed,
-            CLASS_CYCLIST,
-            i,
-            lane,
-            s,
-            cyc_nchg[e, i],
-            cp[C_SAMPLE_STEP],
-            kc,
-            px,
-            py,
-            pd,
-        )
+        start = PathStart(seed, CLASS_CYCLIST, i, lane, s, cyc_nchg[e, i])
+        n, dead = sample_path(lanes, start, cp[C_SAMPLE_STEP], kc, scr.path)
         margin = cp[C_CORRIDOR_MARGIN]
         d_lim = max(0.5 * w - r - 0.05, 0.0)
         d_base = min(max(-(0.5 * w - cp[C_EDGE_MARGIN]), -d_lim), d_lim)
-        m = _collect(
-            e,
-            CLASS_CYCLIST,
-            i,
-            0.5 * w + r + margin + 3.5,
-            0.5 * w + r + margin,
-            _ALONGSIDE,
-            n,
-            veh,
-            cyc,
-            obst,
-            scr,
+        corridor = Corridor(
+            CLASS_CYCLIST, i, 0.5 * w + r + margin + 3.5, 0.5 * w + r + margin, _ALONGSIDE
         )
+        m = _collect(e, corridor, n, veh, cyc, obst, scr)
         # side-step: the nearest slow obstacle blocking the riding line
         v0 = cyc_vdes[e, i]
         d_t = d_base
@@ -778,11 +734,11 @@ def _move_cyclists(e, lanes, seed, dt, cyc, boxes, cp, scr):
 
 
 @njit(cache=True)
-def traffic_step(lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel, vp, cp):
+def traffic_step(lanes, env_seed, dt, veh, cyc, obst, vp, cp):
     """Advance vehicles and cyclists of E envs by ``dt`` seconds, in place.
 
     Shapes: vehicles [E, Mv] (``veh.pos`` [E, Mv, 2]); cyclists [E, Mc]
-    (``cyc.pos`` [E, Mc, 2]); other obstacles ``boxes``
+    (``cyc.pos`` [E, Mc, 2]); other obstacles ``obst`` (:class:`Obstacles`): ``boxes``
     [E, Mb, 6] (cx, cy, yaw, hl, hw, h; hl 0 = unused: robot, static obstacles)
     with world velocities ``box_vel`` [E, Mb, 2], ``discs`` [E, Md, 4]
     (x, y, r, h; r 0 = unused: pedestrians) with ``disc_vel`` [E, Md, 2];
@@ -793,13 +749,13 @@ def traffic_step(lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel,
     :param veh: :class:`~drlth.sim.state.Vehicles`, ``cyc``
         :class:`~drlth.sim.state.Cyclists`: in/out.
     """
+    boxes, discs = obst.boxes, obst.discs
     n_env = veh.pos.shape[0]
     path_all, cand_all, src_all, near_all, blk_all, dec_all = traffic_scratch(
         n_env, veh.pos.shape[1], cyc.pos.shape[1], boxes.shape[1], discs.shape[1], vp, cp
     )
     # a serial loop: the world steps the traffic per env inside its step kernel
     # (drlth.sim.physics); this batched form serves direct calls and tests
-    obst = Obstacles(boxes, box_vel, discs, disc_vel)
     for e in range(n_env):
         scr = TrafficScratch(
             path_all[e], cand_all[e], src_all[e], near_all[e], blk_all[e], dec_all[e]

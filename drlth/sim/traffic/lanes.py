@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -248,36 +248,35 @@ def choose_successor(succ_offsets, succ, seed, cls, agent, count, lane):
     return succ[a + np.int64(h % np.uint64(n))]
 
 
-@njit(cache=True)
-def sample_path(
-    lane_offsets,
-    lane_xy,
-    lane_s,
-    lane_yaw,
-    lane_width,
-    lane_length,
-    succ_offsets,
-    succ,
-    seed,
-    cls,
-    agent,
-    lane,
-    s,
-    count,
-    ds,
-    n_max,
-    px,
-    py,
-    pd,
-):
-    """Sample the centre line ahead of (lane, s) every ``ds`` metres, across successor lanes.
+class PathStart(NamedTuple):
+    """Where :func:`sample_path` starts: an agent on its lane, and what picks its
+    successor lanes (:func:`choose_successor`)."""
 
-    Writes up to ``n_max`` points into px, py (world [m]) and pd (path distance
-    from (lane, s) [m]); the first point is (lane, s) itself. Returns
-    (n, dead_end): n points written and ``dead_end`` the path distance to the end
+    seed: np.uint64  #: uint64 the env's seed of the traffic's draws
+    cls: int  #: agent class (``CLASS_VEHICLE``, ``CLASS_CYCLIST``)
+    agent: int  #: int64 the agent's index in its class
+    lane: int  #: the agent's lane (its ``lane`` array's dtype)
+    s: float  #: float64 arc length on the lane [m]
+    count: int  #: lane changes so far (its ``nchg`` array's dtype)
+
+
+@njit(cache=True)
+def sample_path(lanes, start, ds, n_max, path):
+    """Sample the centre line ahead of ``start`` (a :class:`PathStart`: (lane, s)) on
+    ``lanes`` (a :class:`~drlth.sim.state.LaneArrays`) every ``ds`` metres, across
+    successor lanes.
+
+    Writes up to ``n_max`` points into ``path`` (float64 [3, K]): rows px, py (world [m])
+    and pd (path distance from (lane, s) [m]); the first point is (lane, s) itself.
+    Returns (n, dead_end): n points written and ``dead_end`` the path distance to the end
     of a lane without successor (``inf`` if none within the samples); then the
     last point is exactly that end.
     """
+    lane_offsets, lane_xy, lane_s, _, _, lane_length, succ_offsets, succ = lanes
+    seed, cls, agent, lane, s, count = start
+    px = path[0]
+    py = path[1]
+    pd = path[2]
     j = point_index(lane_offsets, lane_s, lane, s)
     cur = lane
     sl = s

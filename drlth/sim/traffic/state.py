@@ -16,7 +16,7 @@ import numpy as np
 
 from drlth.errors import SensorDataError
 from drlth.sim.state import Cyclists, Vehicles
-from drlth.sim.traffic.kernels import traffic_step
+from drlth.sim.traffic.kernels import Obstacles, traffic_step
 from drlth.sim.traffic.lanes import LaneGraph
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
 
@@ -172,8 +172,10 @@ def step_traffic(
         cp = cp.as_array()
     if not (dt > 0.0 and math.isfinite(dt)):
         raise SensorDataError(f"dt must be a positive number of seconds, got {dt}")
+    obst = Obstacles(
+        boxes, np.asarray(box_vel, np.float32), discs, np.asarray(disc_vel, np.float32)
+    )
     traffic_step(
         graph.arrays(), state.env_seed, float(dt), state.vehicle_arrays(),
-        state.cyclist_arrays(), boxes, np.asarray(box_vel, np.float32), discs,
-        np.asarray(disc_vel, np.float32), vp, cp,
+        state.cyclist_arrays(), obst, vp, cp,
     )  # fmt: skip
