@@ -50,7 +50,12 @@ from numba import njit
 from drlth.errors import ConfigError, SensorDataError
 from drlth.sim.crowd.obstacles import ObstacleSet, empty_obstacles
 from drlth.sim.crowd.orca_lp import _FALSE, _HALF, _ONE, _TRUE, _ZERO, _lp2, _lp3
-from drlth.sim.crowd.orca_obstacles import _obstacle_lines, _obstacle_neighbors
+from drlth.sim.crowd.orca_obstacles import (
+    MovingDisc,
+    OrcaObstacles,
+    _obstacle_lines,
+    _obstacle_neighbors,
+)
 
 
 @dataclass(frozen=True)
@@ -173,10 +178,11 @@ class OrcaStep(NamedTuple):
 
 
 @njit(cache=True)
-def _agent_line(
-    px, py, vx, vy, r, ox, oy, ovx, ovy, o_r, inv_th, inv_dt, share, self_first, lines, k
-):  # fmt: skip
-    """ORCA line of agent (p, v, r) against neighbour (o, ov, o_r) into lines[k]."""
+def _agent_line(agent, other, inv_th, inv_dt, share, self_first, lines, k):
+    """ORCA line of ``agent`` (p, v, r) against neighbour ``other`` (o, ov, o_r), both
+    :class:`~drlth.sim.crowd.orca_obstacles.MovingDisc`, into lines[k]."""
+    px, py, vx, vy, r = agent
+    ox, oy, ovx, ovy, o_r = other
     rpx = ox - px
     rpy = oy - py
     rvx = vx - ovx
@@ -263,9 +269,10 @@ def orca_env(e, c):
     pos, vel, pref, radius = c.pos, c.vel, c.pref, c.radius
     max_speed, active, ignore_robot = c.max_speed, c.active, c.ignore_robot
     ext_pos, ext_vel, ext_radius, ext_active = c.ext_pos, c.ext_vel, c.ext_radius, c.ext_active
-    o_pt, o_dir, o_next, o_prev = c.o_point, c.o_direction, c.o_next, c.o_prev
-    o_convex, o_count = c.o_convex, c.o_count
-    t_edge, t_left, t_right = c.o_tree_edge, c.o_tree_left, c.o_tree_right
+    obst = OrcaObstacles(
+        c.o_point, c.o_direction, c.o_next, c.o_prev, c.o_convex, c.o_count,
+        c.o_tree_edge, c.o_tree_left, c.o_tree_right,
+    )  # fmt: skip
     neighbor_dist, max_neighbors, dt = c.neighbor_dist, c.max_neighbors, c.dt
     time_horizon, time_horizon_obst = c.time_horizon, c.time_horizon_obst
     out = c.out
@@ -296,17 +303,12 @@ def orca_env(e, c):
         vy = vel[e, i, 1]
         r = radius[e, i]
         vmax = max_speed[e, i]
+        agent = MovingDisc(px, py, vx, vy, r)
 
         # Obstacle neighbours (RVO2: range = tau_obst * v_max + r).
         rng = time_horizon_obst * vmax + r
-        n_onb = _obstacle_neighbors(
-            e, px, py, rng * rng, o_pt, o_next, t_edge, t_left, t_right, o_count[e],
-            onb, onb_d, stack,
-        )  # fmt: skip
-        n_lines = _obstacle_lines(
-            e, px, py, vx, vy, r, inv_tho, o_pt, o_dir, o_next, o_prev, o_convex,
-            onb, n_onb, lines,
-        )  # fmt: skip
+        n_onb = _obstacle_neighbors(e, px, py, rng * rng, obst, onb, onb_d, stack)
+        n_lines = _obstacle_lines(e, agent, inv_tho, obst, onb, n_onb, lines)
         n_obst = n_lines
 
         # External agents: own budget, full responsibility.
@@ -333,11 +335,11 @@ def orca_env(e, c):
                         range_sq = xb_d[n_xb - 1]
         for q in range(n_xb):
             k = xb[q]
-            _agent_line(
-                px, py, vx, vy, r, ext_pos[e, k, 0], ext_pos[e, k, 1], ext_vel[e, k, 0],
-                ext_vel[e, k, 1], ext_radius[e, k], inv_th, inv_dt, _ONE, _TRUE, lines,
-                n_lines,
+            other = MovingDisc(
+                ext_pos[e, k, 0], ext_pos[e, k, 1], ext_vel[e, k, 0], ext_vel[e, k, 1],
+                ext_radius[e, k],
             )  # fmt: skip
+            _agent_line(agent, other, inv_th, inv_dt, _ONE, _TRUE, lines, n_lines)
             n_lines += 1
 
         # Pedestrian neighbours (RVO2 Agent::insertAgentNeighbor, brute force).
@@ -364,10 +366,8 @@ def orca_env(e, c):
                         range_sq = nb_d[n_nb - 1]
         for q in range(n_nb):
             k = nb[q]
-            _agent_line(
-                px, py, vx, vy, r, pos[e, k, 0], pos[e, k, 1], vel[e, k, 0], vel[e, k, 1],
-                radius[e, k], inv_th, inv_dt, _HALF, i < k, lines, n_lines,
-            )  # fmt: skip
+            other = MovingDisc(pos[e, k, 0], pos[e, k, 1], vel[e, k, 0], vel[e, k, 1], radius[e, k])
+            _agent_line(agent, other, inv_th, inv_dt, _HALF, i < k, lines, n_lines)
             n_lines += 1
 
         fail, rx, ry = _lp2(lines, n_lines, vmax, pref[e, i, 0], pref[e, i, 1], _FALSE)

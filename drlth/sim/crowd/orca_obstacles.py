@@ -10,6 +10,8 @@ agent by :func:`drlth.sim.crowd.orca.orca_env`, before the agent lines.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -19,11 +21,38 @@ from drlth.sim.crowd.orca_lp import _HALF, _ONE, _ZERO
 _INF = np.float32(np.inf)
 
 
+class MovingDisc(NamedTuple):
+    """An agent as its ORCA lines see it (float32, like RVO2)."""
+
+    px: np.float32  #: position x [m]
+    py: np.float32  #: position y [m]
+    vx: np.float32  #: velocity x [m/s]
+    vy: np.float32  #: velocity y [m/s]
+    r: np.float32  #: radius [m]
+
+
+class OrcaObstacles(NamedTuple):
+    """The :class:`~drlth.sim.crowd.obstacles.ObstacleSet` arrays ORCA reads (E
+    environments, V vertices; ``OrcaStep``'s ``o_*`` fields), read only."""
+
+    point: np.ndarray  #: float32 [E, V, 2] vertex position [m]
+    direction: np.ndarray  #: float32 [E, V, 2] unit direction of the outgoing edge
+    next: np.ndarray  #: int32 [E, V] next vertex
+    prev: np.ndarray  #: int32 [E, V] previous vertex
+    convex: np.ndarray  #: bool [E, V] convex at the vertex
+    count: np.ndarray  #: int32 [E] vertices (= k-d tree nodes) per env
+    tree_edge: np.ndarray  #: int32 [E, V] edge held by each k-d tree node
+    tree_left: np.ndarray  #: int32 [E, V] left child node, -1: none
+    tree_right: np.ndarray  #: int32 [E, V] right child node, -1: none
+
+
 @njit(cache=True)
-def _obstacle_lines(
-    e, px, py, vx, vy, r, inv_tho, o_pt, o_dir, o_next, o_prev, o_convex, nb, n_nb, lines
-):  # fmt: skip
-    """RVO2's obstacle ORCA lines for the sorted obstacle neighbours; returns the count."""
+def _obstacle_lines(e, agent, inv_tho, obst, nb, n_nb, lines):
+    """RVO2's obstacle ORCA lines of ``agent`` (a :class:`MovingDisc`) for its sorted
+    obstacle neighbours ``nb[:n_nb]`` in env ``e`` of ``obst`` (an :class:`OrcaObstacles`),
+    into ``lines``; returns the count."""
+    px, py, vx, vy, r = agent
+    o_pt, o_dir, o_next, o_prev, o_convex = obst[:5]
     n_lines = 0
     r_sq = r * r
     for idx in range(n_nb):
@@ -237,14 +266,16 @@ def _obstacle_lines(
 
 
 @njit(cache=True)
-def _obstacle_neighbors(
-    e, px, py, range_sq, o_pt, o_next, t_edge, t_left, t_right, n_nodes, nb, nb_d, stack
-):  # fmt: skip
-    """RVO2's obstacle k-d tree query, in its visiting order; returns the count.
+def _obstacle_neighbors(e, px, py, range_sq, obst, nb, nb_d, stack):
+    """RVO2's obstacle k-d tree query of env ``e`` of ``obst`` (an :class:`OrcaObstacles`)
+    around (px, py), in its visiting order; returns the count.
 
     ``nb`` receives edge ids sorted by squared distance (stable, as RVO2's
-    insertion sort), ``nb_d`` the distances.
+    insertion sort), ``nb_d`` the distances; ``stack`` is scratch.
     """
+    o_pt, o_next = obst.point, obst.next
+    t_edge, t_left, t_right = obst.tree_edge, obst.tree_left, obst.tree_right
+    n_nodes = obst.count[e]
     if n_nodes == 0:
         return 0
     count = 0

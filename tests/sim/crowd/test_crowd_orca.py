@@ -315,7 +315,7 @@ def test_obstacle_query_skips_an_edge_of_zero_float32_length():
     # squared is 0; RVO2's query divided 0 by it (ZeroDivisionError in physics_step, found
     # by tools/repro_sim_crash.py). Such an edge is a point: it is skipped, and a real edge
     # of the same tree is still found.
-    from drlth.sim.crowd.orca_obstacles import _obstacle_neighbors
+    from drlth.sim.crowd.orca_obstacles import OrcaObstacles, _obstacle_neighbors
 
     f32 = np.float32
     o_pt = np.array([[[1.0, 0.0], [1.0, 1e-24], [2.0, 1.0], [2.0, -1.0]]], f32)
@@ -327,10 +327,12 @@ def test_obstacle_query_skips_an_edge_of_zero_float32_length():
     nb = np.zeros(8, np.int64)
     nb_d = np.zeros(8, f32)
     stack = np.zeros((16, 2), np.int64)
-    n = _obstacle_neighbors(
-        0, f32(1.5), f32(0.0), f32(4.0), o_pt, o_next, t_edge, t_left, t_right, 2, nb, nb_d,
-        stack,
+    unused = np.zeros((1, 4), np.int64)
+    obst = OrcaObstacles(
+        o_pt, np.zeros_like(o_pt), o_next, unused, unused.astype(bool), np.array([2]),
+        t_edge, t_left, t_right,
     )  # fmt: skip
+    n = _obstacle_neighbors(0, f32(1.5), f32(0.0), f32(4.0), obst, nb, nb_d, stack)
     assert n == 1 and nb[0] == 2
     assert nb_d[0] == pytest.approx(0.25)
 
@@ -344,7 +346,12 @@ def test_an_edge_below_float32_resolution_is_seen_as_its_vertex():
     # vertex, or from the input, near coordinate 0. The edge is its vertex (RVO2's
     # obstacle1 == obstacle2): the ORCA line is that of a segment 1e-4 m long, which
     # float32 resolves.
-    from drlth.sim.crowd.orca_obstacles import _obstacle_lines, _obstacle_neighbors
+    from drlth.sim.crowd.orca_obstacles import (
+        MovingDisc,
+        OrcaObstacles,
+        _obstacle_lines,
+        _obstacle_neighbors,
+    )
 
     f32 = np.float32
     px, py, vx, vy, r = f32(5.0), f32(-3.0), f32(-1.2), f32(0.7), f32(0.3)  # towards it
@@ -355,16 +362,14 @@ def test_an_edge_below_float32_resolution_is_seen_as_its_vertex():
         nb = np.zeros(8, np.int64)
         nb_d = np.zeros(8, f32)
         stack = np.zeros((16, 2), np.int64)
-        n_nb = _obstacle_neighbors(
-            0, px, py, f32(7.8**2), o.point, o.next, o.tree_edge, o.tree_left, o.tree_right,
-            int(o.count[0]), nb, nb_d, stack,
+        obst = OrcaObstacles(
+            o.point, o.direction, o.next, o.prev, o.convex, o.count, o.tree_edge,
+            o.tree_left, o.tree_right,
         )  # fmt: skip
+        n_nb = _obstacle_neighbors(0, px, py, f32(7.8**2), obst, nb, nb_d, stack)
         assert n_nb == 1 and nb[0] == 0  # the side facing the agent
         lines = np.zeros((8, 4), f32)
-        n = _obstacle_lines(
-            0, px, py, vx, vy, r, inv_tho, o.point, o.direction, o.next, o.prev, o.convex,
-            nb, n_nb, lines,
-        )  # fmt: skip
+        n = _obstacle_lines(0, MovingDisc(px, py, vx, vy, r), inv_tho, obst, nb, n_nb, lines)
         return lines[:n]
 
     tiny = lines_of(1e-8)
