@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -267,14 +268,31 @@ def _build_raw(
     cap = max(8, 4 * n_raw + 16)
     while True:
         arrays = _alloc(n_env, cap)
-        ok = _build_kernel(raw, raw_poly, raw_count, *arrays)
+        ok = _build_kernel(raw, raw_poly, raw_count, arrays)
         if ok:
             return ObstacleSet(*arrays)
         cap *= 2
 
 
-def _alloc(n_env: int, cap: int) -> tuple[np.ndarray, ...]:
-    return (
+class ObstacleArrays(NamedTuple):
+    """The arrays of an :class:`ObstacleSet` that :func:`_build_kernel` fills, in its
+    field order (E environments, a capacity of V vertices; out)."""
+
+    point: np.ndarray  #: float32 [E, V, 2]
+    direction: np.ndarray  #: float32 [E, V, 2]
+    next: np.ndarray  #: int32 [E, V]
+    prev: np.ndarray  #: int32 [E, V]
+    convex: np.ndarray  #: bool [E, V]
+    polygon: np.ndarray  #: int32 [E, V]
+    closed: np.ndarray  #: bool [E, V]
+    count: np.ndarray  #: int32 [E]
+    tree_edge: np.ndarray  #: int32 [E, V]
+    tree_left: np.ndarray  #: int32 [E, V]
+    tree_right: np.ndarray  #: int32 [E, V]
+
+
+def _alloc(n_env: int, cap: int) -> ObstacleArrays:
+    return ObstacleArrays(
         np.zeros((n_env, cap, 2), np.float32),  # point
         np.zeros((n_env, cap, 2), np.float32),  # direction
         np.full((n_env, cap), -1, np.int32),  # next
@@ -304,15 +322,15 @@ def _pair_less(a_l, a_r, b_l, b_r):
 
 
 @njit(cache=True)
-def _build_kernel(
-    raw, raw_poly, raw_count,
-    point, direction, nxt, prv, convex, polygon, closed, count,
-    tree_edge, tree_left, tree_right,
-):  # fmt: skip
-    """Fill vertices (RVOSimulator::addObstacle) and the k-d tree of every env.
+def _build_kernel(raw, raw_poly, raw_count, out):
+    """Fill vertices (RVOSimulator::addObstacle) and the k-d tree of every env into ``out``
+    (an :class:`ObstacleArrays`) from the ``raw_count[e]`` first vertices ``raw`` (float32
+    [E, N, 2]) of each env and their polygon ids ``raw_poly`` (int32 [E, N]).
 
     :return: False when a buffer overflowed (the caller retries larger).
     """
+    point, direction, nxt, prv, convex, polygon, closed, count = out[:8]
+    tree_edge, tree_left, tree_right = out[8:]
     cap = point.shape[1]
     n_env = raw.shape[0]
     # Sub-lists of edge ids live in one bump-allocated buffer, grown on demand.
