@@ -48,22 +48,25 @@ def _orca_env(e, c):
 
 
 @njit(cache=True, nogil=True)
-def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor, lo, hi):
+def physics_step(world, crowd, sensor, lo, hi):
     """Advance environments ``lo`` to ``hi - 1`` by ``params.n_sub`` physics sub-steps of
     ``params.sub_dt`` seconds (:func:`run_chunks` calls it for each chunk of envs, on
     its own thread; it releases the GIL).
 
-    :param robot: :class:`~drlth.sim.state.Robot`, the pose in/out.
-    :param peds: :class:`~drlth.sim.state.Pedestrians`, in/out.
-    :param veh: :class:`~drlth.sim.state.Vehicles` and ``cyc``
-        :class:`~drlth.sim.state.Cyclists`, in/out.
-    :param lanes: :class:`~drlth.sim.state.LaneArrays` (``LaneGraph.arrays()``).
-    :param scene: :class:`~drlth.sim.state.Scene`: static obstacles and grids
-        (``walkable`` holds the walk levels).
-    :param params: :class:`~drlth.sim.state.StepParams`.
-    :param buf: :class:`~drlth.sim.state.StepBuffers`: the sensor primitives, rewritten
-        after every sub-step and at the end, the traffic's scratch boxes, and the step's
-        first collision class and smallest pedestrian distance, in/out.
+    :param world: :class:`~drlth.sim.state.PhysicsArgs` (``World._physics_groups``), the
+        groups
+
+        - ``robot``: :class:`~drlth.sim.state.Robot`, the pose in/out;
+        - ``peds``: :class:`~drlth.sim.state.Pedestrians`, in/out;
+        - ``veh``: :class:`~drlth.sim.state.Vehicles` and ``cyc``
+          :class:`~drlth.sim.state.Cyclists`, in/out;
+        - ``lanes``: :class:`~drlth.sim.state.LaneArrays` (``LaneGraph.arrays()``);
+        - ``scene``: :class:`~drlth.sim.state.Scene`: static obstacles and grids
+          (``walkable`` holds the walk levels);
+        - ``params``: :class:`~drlth.sim.state.StepParams`;
+        - ``buf``: :class:`~drlth.sim.state.StepBuffers`: the sensor primitives, rewritten
+          after every sub-step and at the end, the traffic's scratch boxes, and the step's
+          first collision class and smallest pedestrian distance, in/out.
     :param crowd: ``None`` (the pedestrians' velocities are already set), or first set
         them with ORCA, as :func:`~drlth.sim.crowd.orca.orca_velocities` would: an
         :class:`~drlth.sim.crowd.orca.OrcaStep` over ``peds``' arrays.
@@ -72,6 +75,7 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
         :class:`~drlth.sim.sensors.rig.SensorArgs` (``SensorRig.kernel_args``).
     :param lo: the first env of the chunk; ``hi``: one past its last.
     """
+    robot, peds, veh, cyc, lanes, scene, params, buf = world
     # the fields the step itself reads, as locals (the stage functions take the groups)
     pose, v_cmd = robot.pose, robot.v_cmd
     hl, hw, rh = robot.half_length, robot.half_width, robot.height

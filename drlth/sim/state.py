@@ -148,3 +148,17 @@ class StepBuffers(NamedTuple):
     traffic_box_vel: np.ndarray
     collision: np.ndarray  #: int8 [E] first collision class of the step, in/out
     min_ped: np.ndarray  #: float64 [E] smallest pedestrian distance [m], in/out
+
+
+class PhysicsArgs(NamedTuple):
+    """The groups of one control step that :func:`~drlth.sim.physics.physics_step` takes
+    as its first argument (``World._physics_groups``), each passed on as it is."""
+
+    robot: Robot  #: in/out (the pose)
+    peds: Pedestrians  #: in/out
+    veh: Vehicles  #: in/out
+    cyc: Cyclists  #: in/out
+    lanes: LaneArrays  #: read only
+    scene: Scene  #: read only
+    params: StepParams  #: read only
+    buf: StepBuffers  #: in/out

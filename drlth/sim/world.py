@@ -45,7 +45,7 @@ from drlth.sim.layout import WEATHERS, EpisodeLayout
 from drlth.sim.physics import run_chunks
 from drlth.sim.scenario import Route, ScenarioConfig
 from drlth.sim.sensors import SensorConfig, SensorRig
-from drlth.sim.state import Pedestrians, Robot, Scene, StepBuffers, StepParams
+from drlth.sim.state import Pedestrians, PhysicsArgs, Robot, Scene, StepBuffers, StepParams
 from drlth.sim.traffic.lanes import LaneGraph
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
 from drlth.sim.traffic.state import CYCLIST_HEIGHT, VEHICLE_HEIGHT, TrafficState
@@ -378,11 +378,12 @@ class World(EpisodeLayout):
 
     def _physics_groups(
         self, v_cmd: np.ndarray, w_cmd: np.ndarray, collision: np.ndarray, min_ped: np.ndarray
-    ) -> tuple:
-        """The named groups :func:`~drlth.sim.physics.physics_step` takes before ``crowd``:
-        robot (with the commands ``v_cmd``, ``w_cmd`` [E]), pedestrians, vehicles,
-        cyclists, lanes, scene, parameters and buffers (``collision`` int8 [E] and
-        ``min_ped`` float64 [E] written in place)."""
+    ) -> PhysicsArgs:
+        """The named groups :func:`~drlth.sim.physics.physics_step` takes as its first
+        argument, a :class:`~drlth.sim.state.PhysicsArgs`: robot (with the commands
+        ``v_cmd``, ``w_cmd`` [E]), pedestrians, vehicles, cyclists, lanes, scene,
+        parameters and buffers (``collision`` int8 [E] and ``min_ped`` float64 [E] written
+        in place)."""
         cfg = self.config
         tr = self.traffic
         robot = Robot(
@@ -392,7 +393,7 @@ class World(EpisodeLayout):
         buf = StepBuffers(
             self.discs, self.boxes, self._traffic_boxes, self._traffic_box_vel, collision, min_ped
         )
-        return (
+        return PhysicsArgs(
             robot, self._ped_arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(),
             self.graph.arrays(), self._scene(), self._step_params(), buf,
         )  # fmt: skip
@@ -427,7 +428,7 @@ class World(EpisodeLayout):
         if sense_into is not None:
             sensor = self.sensors.kernel_args(self.weather, self.seed, self.steps, sense_into)
         run_chunks(
-            (*self._physics_groups(v_cmd, w_cmd, collision, min_ped), crowd, sensor),
+            (self._physics_groups(v_cmd, w_cmd, collision, min_ped), crowd, sensor),
             E,
             numba.get_num_threads(),
         )

@@ -77,7 +77,7 @@ def _fused_step(w, v_cmd, w_cmd, n_threads):
     sensor = w.sensors.kernel_args(w.weather, w.seed, w.steps, out)
     crowd = w._crowd()
     assert crowd is not None  # ORCA: computed inside the fused region
-    run_chunks((*w._physics_groups(v_cmd, w_cmd, collision, min_ped), crowd, sensor), E, n_threads)
+    run_chunks((w._physics_groups(v_cmd, w_cmd, collision, min_ped), crowd, sensor), E, n_threads)
     return collision, min_ped, out
 
 
