@@ -221,6 +221,7 @@ def fpv_render(pose, discs, boxes, tab, grid, occ, cells, out):
     mark_free_ground(pose, ground, occ, grid, cells, flat)
     cp = math.cos(tab.pitch)
     sp = math.sin(tab.pitch)
+    view = CameraView(cam_h, cp, sp, focal, ww, hh)
     for i in range(discs.shape[0]):
         r = float(discs[i, 2])
         if r <= 0.0:
@@ -235,7 +236,7 @@ def fpv_render(pose, discs, boxes, tab, grid, occ, cells, out):
         # float64 half-extents, as for the boxes (one compile of _bbox; exact: they are
         # only added to the float64 centre)
         rr = np.float64(r)
-        u0, u1, v0, v1 = _bbox(qx, qy, rr, rr, hgt, cam_h, cp, sp, focal, ww, hh)
+        u0, u1, v0, v1 = _bbox(Prism(qx, qy, rr, rr, hgt), view)
         for vv in range(v0, v1 + 1):
             for uu in range(u0, u1 + 1):
                 if out[vv, uu] == 0:
@@ -272,7 +273,7 @@ def fpv_render(pose, discs, boxes, tab, grid, occ, cells, out):
         ex = abs(hl * cb) + abs(hw * sb)
         ey = abs(hl * sb) + abs(hw * cb)
         hgt = float(boxes[i, 5])
-        u0, u1, v0, v1 = _bbox(qx, qy, ex, ey, hgt, cam_h, cp, sp, focal, ww, hh)
+        u0, u1, v0, v1 = _bbox(Prism(qx, qy, ex, ey, hgt), view)
         # camera in the box frame
         lx = -(cb * qx + sb * qy)
         ly = -(-sb * qx + cb * qy)
@@ -291,9 +292,35 @@ def fpv_render(pose, discs, boxes, tab, grid, occ, cells, out):
                     out[vv, uu] = 0
 
 
+class Prism(NamedTuple):
+    """An agent's bounding prism [qx +- ex] x [qy +- ey] x [0, hgt] relative to the camera
+    (robot axes, float64), as :func:`_bbox` projects it."""
+
+    qx: float  #: centre, forward of the camera [m]
+    qy: float  #: centre, left of the camera [m]
+    ex: float  #: half-extent along x [m]
+    ey: float  #: half-extent along y [m]
+    hgt: float  #: height above the ground [m]
+
+
+class CameraView(NamedTuple):
+    """The camera's mount and image, as :func:`_bbox` and :func:`_corner` see them (built
+    once per frame by :func:`fpv_render`)."""
+
+    cam_h: float  #: height of the optical centre [m]
+    cp: float  #: cos of the pitch
+    sp: float  #: sin of the pitch
+    focal: float  #: focal length [px]
+    ww: int  #: image width W [px]
+    hh: int  #: image height H [px]
+
+
 @njit(cache=True)
-def _corner(k, qx, qy, ex, ey, hgt, cam_h, cp, sp):
-    """Camera-frame (xc, yc, zc) of corner ``k`` (bits: x, y, z) of the prism."""
+def _corner(k, prism, view):
+    """Camera-frame (xc, yc, zc) of corner ``k`` (bits: x, y, z) of ``prism`` (a
+    :class:`Prism`) seen by ``view`` (a :class:`CameraView`)."""
+    qx, qy, ex, ey, hgt = prism
+    cam_h, cp, sp = view.cam_h, view.cp, view.sp
     px = qx + (ex if k & 1 else -ex)
     py = qy + (ey if k & 2 else -ey)
     pz = (hgt if k & 4 else 0.0) - cam_h
@@ -304,21 +331,23 @@ _NEAR = 1e-3  # [m] near plane: only a body touching the lens lies in front of i
 
 
 @njit(cache=True)
-def _bbox(qx, qy, ex, ey, hgt, cam_h, cp, sp, focal, ww, hh):
-    """Pixel bounding box (u0, u1, v0, v1) of the prism [qx +- ex] x [qy +- ey] x [0, hgt].
+def _bbox(prism, view):
+    """Pixel bounding box (u0, u1, v0, v1) of ``prism`` (a :class:`Prism`) in the image of
+    ``view`` (a :class:`CameraView`).
 
     Coordinates relative to the camera (robot axes). The prism is clipped at
     the near plane: corners behind it are replaced by the points where the
     prism's edges cross it, so a body beside the camera only widens the box
     towards its own side. Empty (u0 > u1) when the body is behind the camera.
     """
+    focal, ww, hh = view.focal, view.ww, view.hh
     umin = 1e300
     umax = -1e300
     vmin = 1e300
     vmax = -1e300
     n_front = 0
     for k in range(8):
-        xc, yc, zc = _corner(k, qx, qy, ex, ey, hgt, cam_h, cp, sp)
+        xc, yc, zc = _corner(k, prism, view)
         if zc >= _NEAR:
             n_front += 1
             u = focal * xc / zc
@@ -331,12 +360,12 @@ def _bbox(qx, qy, ex, ey, hgt, cam_h, cp, sp, focal, ww, hh):
         return 1, 0, 1, 0
     if n_front < 8:
         for k in range(8):
-            xa, ya, za = _corner(k, qx, qy, ex, ey, hgt, cam_h, cp, sp)
+            xa, ya, za = _corner(k, prism, view)
             for bit in (1, 2, 4):
                 m = k ^ bit
                 if m < k:
                     continue
-                xb, yb, zb = _corner(m, qx, qy, ex, ey, hgt, cam_h, cp, sp)
+                xb, yb, zb = _corner(m, prism, view)
                 if (za >= _NEAR) == (zb >= _NEAR):
                     continue
                 lam = (za - _NEAR) / (za - zb)
