@@ -109,6 +109,7 @@ def bev_render(pose, discs, boxes, vis, tab, grid, cells, out):
     mark_free_ground(pose, ground, vis, grid, cells, flat)
     half = size / 2 - 0.5
     invc = 1.0 / tab.cell
+    bev_cells = BevCells(half, invc, size, bx, by)
     for i in range(discs.shape[0]):
         r = float(discs[i, 2])
         if r <= 0.0:
@@ -117,7 +118,7 @@ def bev_render(pose, discs, boxes, vis, tab, grid, cells, out):
         wy = float(discs[i, 1]) - y
         rx = c * wx + s * wy
         ry = -s * wx + c * wy
-        _zero_disc(rx, ry, r, half, invc, size, bx, by, out)
+        _zero_disc(rx, ry, r, bev_cells, out)
     for i in range(boxes.shape[0]):
         hl = float(boxes[i, 3])
         if hl <= 0.0:
@@ -128,7 +129,7 @@ def bev_render(pose, discs, boxes, vis, tab, grid, cells, out):
         rx = c * wx + s * wy
         ry = -s * wx + c * wy
         psi = float(boxes[i, 2]) - yaw
-        _zero_box(rx, ry, psi, hl, hw, half, invc, size, bx, by, out)
+        _zero_box(rx, ry, psi, hl, hw, bev_cells, out)
 
 
 @njit(cache=True)
@@ -139,8 +140,22 @@ def _cell_range(lo, hi, half, invc, size):
     return max(i0, 0), min(i1, size - 1)
 
 
+class BevCells(NamedTuple):
+    """Where the cells of the map lie, as :func:`_zero_disc` and :func:`_zero_box` find
+    the cells of an agent (built once per frame by :func:`bev_render`), read only."""
+
+    half: float  #: S / 2 - 0.5, the centre's row (and column) coordinate [cells]
+    invc: float  #: 1 / cell side [1/m]
+    size: int  #: S [cells]
+    bx: np.ndarray  #: float64 [S*S] ``BevTables.x``
+    by: np.ndarray  #: float64 [S*S] ``BevTables.y``
+
+
 @njit(cache=True)
-def _zero_disc(rx, ry, r, half, invc, size, bx, by, out):
+def _zero_disc(rx, ry, r, bev_cells, out):
+    """Zero the cells of ``out`` whose centre lies in the disc (rx, ry, r) (robot frame)
+    of the map ``bev_cells`` (a :class:`BevCells`)."""
+    half, invc, size, bx, by = bev_cells
     i0, i1 = _cell_range(rx - r, rx + r, half, invc, size)
     j0, j1 = _cell_range(ry - r, ry + r, half, invc, size)
     r2 = r * r
@@ -154,7 +169,10 @@ def _zero_disc(rx, ry, r, half, invc, size, bx, by, out):
 
 
 @njit(cache=True)
-def _zero_box(rx, ry, psi, hl, hw, half, invc, size, bx, by, out):
+def _zero_box(rx, ry, psi, hl, hw, bev_cells, out):
+    """Zero the cells of ``out`` whose centre lies in the box (rx, ry, yaw psi, half-length
+    hl, half-width hw; robot frame) of the map ``bev_cells`` (a :class:`BevCells`)."""
+    half, invc, size, bx, by = bev_cells
     cp = math.cos(psi)
     sp = math.sin(psi)
     ex = abs(hl * cp) + abs(hw * sp)
