@@ -8,6 +8,7 @@ The robot is an oriented rectangle (DESIGN.md section 4: 2.2 m x 1.5 m).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -44,6 +45,17 @@ def disc_box_distance(
     return -min(hl - abs(lx), hw - abs(ly)) - r
 
 
+class OrientedBox(NamedTuple):
+    """An oriented box, the scalars as the caller has them (float32 or float64: the
+    kernels compute in the types of its fields)."""
+
+    cx: float  #: centre x [m]
+    cy: float  #: centre y [m]
+    yaw: float  #: heading [rad]
+    hl: float  #: half-length [m]
+    hw: float  #: half-width [m]
+
+
 @njit(cache=True)
 def _project(cx, cy, c, s, hl, hw, ax, ay):
     # half-width of a box's projection on the unit axis (ax, ay), and its centre
@@ -53,19 +65,11 @@ def _project(cx, cy, c, s, hl, hw, ax, ay):
 
 
 @njit(cache=True)
-def box_box_overlap(
-    ax: float,
-    ay: float,
-    ayaw: float,
-    ahl: float,
-    ahw: float,
-    bx: float,
-    by: float,
-    byaw: float,
-    bhl: float,
-    bhw: float,
-) -> bool:
-    """True when two oriented boxes overlap (separating-axis theorem, touching counts as no)."""
+def box_box_overlap(a: OrientedBox, b: OrientedBox) -> bool:
+    """True when the oriented boxes ``a`` and ``b`` (:class:`OrientedBox`) overlap
+    (separating-axis theorem, touching counts as no)."""
+    ax, ay, ayaw, ahl, ahw = a
+    bx, by, byaw, bhl, bhw = b
     ca = math.cos(ayaw)
     sa = math.sin(ayaw)
     cb = math.cos(byaw)
@@ -88,23 +92,16 @@ def box_box_overlap(
 
 @njit(cache=True)
 def box_off_grid(
-    cx: float,
-    cy: float,
-    yaw: float,
-    hl: float,
-    hw: float,
-    allowed: np.ndarray,
-    ox: float,
-    oy: float,
-    res: float,
-    spacing: float,
+    box: OrientedBox, allowed: np.ndarray, ox: float, oy: float, res: float, spacing: float
 ) -> bool:
-    """True when any point of the box's perimeter lies on a cell where ``allowed`` is 0.
+    """True when any point of the perimeter of ``box`` (an :class:`OrientedBox`) lies on a
+    cell where ``allowed`` is 0 (a raster of origin (ox, oy) and cell side ``res`` [m]).
 
     The perimeter is sampled every ``spacing`` metres (corners included), which
     is exact for a raster of resolution ``res`` when ``spacing <= res``.
     Points outside the raster count as not allowed.
     """
+    cx, cy, yaw, hl, hw = box
     c = math.cos(yaw)
     s = math.sin(yaw)
     ny, nx = allowed.shape

@@ -20,6 +20,7 @@ from drlth.sim.geometry import (
     HIT_STATIC,
     HIT_VEHICLE,
     NO_COLLISION,
+    OrientedBox,
     box_box_overlap,
     box_off_grid,
     disc_box_distance,
@@ -80,6 +81,7 @@ def robot_collision(e, robot, peds, veh, cyc, scene):
     static_box, static_active = scene.static_box[e], scene.static_active[e]
     drivable, ox, oy, res = scene.drivable, scene.ox, scene.oy, scene.res
     x, y, yaw = pose[0], pose[1], pose[2]
+    footprint = OrientedBox(x, y, yaw, hl, hw)
     hit = NO_COLLISION
     dmin = np.inf
     for i in range(ped_pos.shape[0]):
@@ -101,33 +103,22 @@ def robot_collision(e, robot, peds, veh, cyc, scene):
                 return HIT_CYCLIST, dmin
     for i in range(veh_pos.shape[0]):
         if veh_active[i] and box_box_overlap(
-            x,
-            y,
-            yaw,
-            hl,
-            hw,
-            veh_pos[i, 0],
-            veh_pos[i, 1],
-            veh_yaw[i],
-            0.5 * veh_length[i],
-            0.5 * veh_width[i],
+            footprint,
+            OrientedBox(
+                veh_pos[i, 0], veh_pos[i, 1], veh_yaw[i], 0.5 * veh_length[i], 0.5 * veh_width[i]
+            ),
         ):
             return HIT_VEHICLE, dmin
     for i in range(static_box.shape[0]):
         if static_active[i] and box_box_overlap(
-            x,
-            y,
-            yaw,
-            hl,
-            hw,
-            static_box[i, 0],
-            static_box[i, 1],
-            static_box[i, 2],
-            static_box[i, 3],
-            static_box[i, 4],
-        ):
+            footprint,
+            OrientedBox(
+                static_box[i, 0], static_box[i, 1], static_box[i, 2], static_box[i, 3],
+                static_box[i, 4],
+            ),
+        ):  # fmt: skip
             return HIT_STATIC, dmin
-    if box_off_grid(x, y, yaw, hl, hw, drivable, ox, oy, res, res):
+    if box_off_grid(footprint, drivable, ox, oy, res, res):
         return HIT_OFFROAD, dmin
     return NO_COLLISION, dmin
 

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drlth.sim.geometry import box_box_overlap, box_off_grid, disc_box_distance
+from drlth.sim.geometry import OrientedBox, box_box_overlap, box_off_grid, disc_box_distance
 
 
 def _box_points(cx, cy, yaw, hl, hw, n=60):
@@ -34,7 +34,7 @@ def test_disc_box_distance_hand_values():
     st.floats(0.2, 2.5), st.floats(0.1, 1.0),
 )  # fmt: skip
 def test_box_box_overlap_agrees_with_sampling(ax, ay, ayaw, bx, by, byaw, bhl, bhw):
-    got = box_box_overlap(ax, ay, ayaw, 1.1, 0.75, bx, by, byaw, bhl, bhw)
+    got = box_box_overlap(OrientedBox(ax, ay, ayaw, 1.1, 0.75), OrientedBox(bx, by, byaw, bhl, bhw))
     pts = _box_points(bx, by, byaw, bhl, bhw)
     d = [disc_box_distance(p[0], p[1], 0.0, ax, ay, ayaw, 1.1, 0.75) for p in pts]
     sampled = min(d) < 0
@@ -46,7 +46,9 @@ def test_box_box_overlap_agrees_with_sampling(ax, ay, ayaw, bx, by, byaw, bhl, b
 def test_box_off_grid_detects_a_corner_over_the_edge():
     allowed = np.zeros((40, 40), np.uint8)
     allowed[10:30, 10:30] = 1  # 5 m x 5 m drivable square at 0.25 m cells, origin 0
-    assert not box_off_grid(5.0, 5.0, 0.0, 1.1, 0.75, allowed, 0.0, 0.0, 0.25, 0.25)
+    assert not box_off_grid(OrientedBox(5.0, 5.0, 0.0, 1.1, 0.75), allowed, 0.0, 0.0, 0.25, 0.25)
     # rotate by 45 deg near the edge: the corner pokes out although the centre is inside
-    assert box_off_grid(6.3, 5.0, math.pi / 4, 1.1, 0.75, allowed, 0.0, 0.0, 0.25, 0.25)
-    assert not box_off_grid(6.3, 5.0, 0.0, 1.1, 0.75, allowed, 0.0, 0.0, 0.25, 0.25)
+    assert box_off_grid(
+        OrientedBox(6.3, 5.0, math.pi / 4, 1.1, 0.75), allowed, 0.0, 0.0, 0.25, 0.25
+    )
+    assert not box_off_grid(OrientedBox(6.3, 5.0, 0.0, 1.1, 0.75), allowed, 0.0, 0.0, 0.25, 0.25)
