@@ -95,14 +95,17 @@ class SocialForceParams:
 
 
 @njit(cache=True)
-def pair_force(dx, dy, gap, rvx, rvy, a, lam, gamma, n, n_prime):
+def pair_force(dx, dy, gap, rvx, rvy, coefs):
     """Moussaid repulsion on i from j [m/s^2].
 
     :param dx, dy: unit vector e_ij from i to j.
     :param gap: distance between the two bodies [m] (clamped at 0 by the caller).
     :param rvx, rvy: relative velocity v_i - v_j [m/s].
+    :param coefs: :class:`SocialForceCoefs` (it reads ``a_ped``, ``lam``, ``gamma``,
+        ``n_ang`` and ``n_prime``).
     :return: (fx, fy).
     """
+    a, lam, gamma, n, n_prime = coefs.a_ped, coefs.lam, coefs.gamma, coefs.n_ang, coefs.n_prime
     qx = lam * rvx + dx
     qy = lam * rvy + dy
     q = math.sqrt(qx * qx + qy * qy)
@@ -260,8 +263,7 @@ def _social_force_kernel(peds, ext, polys, coefs, out):
                 else:
                     dx = 1.0 if i < k else -1.0
                     dy = 0.0
-                gx, gy = pair_force(dx, dy, max(gap, 0.0), vx - ovx, vy - ovy, a_ped, lam,
-                                    gamma, n_ang, n_prime)  # fmt: skip
+                gx, gy = pair_force(dx, dy, max(gap, 0.0), vx - ovx, vy - ovy, coefs)
                 fx += gx
                 fy += gy
             # Obstacles: nearest point of each polygon.

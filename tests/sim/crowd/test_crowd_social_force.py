@@ -9,9 +9,10 @@ import pytest
 
 from drlth.errors import ConfigError
 from drlth.sim.crowd import SocialForceParams, build_obstacles, social_force_velocities
-from drlth.sim.crowd.social_force import pair_force
+from drlth.sim.crowd.social_force import SocialForceCoefs, pair_force
 
 P = SocialForceParams()
+C = SocialForceCoefs.of(P)  # A 5.1, lambda 2, gamma 0.35, n 2, n' 3
 
 
 def _arrays(pos, vel, pref, radius=0.3, vmax=2.0):
@@ -52,11 +53,10 @@ def test_head_on_agents_deflect_and_pass():
 def test_repulsion_decreases_with_distance():
     gaps = np.linspace(0.0, 3.0, 31)
     for rv in ([0.0, 0.0], [1.5, 0.0], [1.0, 0.4]):
-        mags = [math.hypot(*pair_force(1.0, 0.0, g, rv[0], rv[1], 5.1, 2.0, 0.35, 2.0, 3.0))
-                for g in gaps]  # fmt: skip
+        mags = [math.hypot(*pair_force(1.0, 0.0, g, rv[0], rv[1], C)) for g in gaps]
         assert np.all(np.diff(mags) < 0.0)
     # At zero gap, standing still, straight on: exactly -A along e.
-    fx, fy = pair_force(1.0, 0.0, 0.0, 0.0, 0.0, 5.1, 2.0, 0.35, 2.0, 3.0)
+    fx, fy = pair_force(1.0, 0.0, 0.0, 0.0, 0.0, C)
     assert fx == pytest.approx(-5.1) and fy == pytest.approx(0.0)
 
 
