@@ -33,7 +33,13 @@ from numba import njit
 from drlth.sim.crowd.orca import orca_env
 from drlth.sim.kernels import goals_env, integrate_env, pack_env, robot_env
 from drlth.sim.sensors.rig import observe_env
-from drlth.sim.traffic.kernels import Obstacles, TrafficScratch, traffic_env, traffic_scratch
+from drlth.sim.traffic.kernels import (
+    Obstacles,
+    TrafficParams,
+    TrafficScratch,
+    traffic_env,
+    traffic_scratch,
+)
 
 
 @njit(cache=True)
@@ -94,6 +100,7 @@ def physics_step(world, crowd, sensor, lo, hi):
     # the other keeps the sensor tables in cache; interleaving physics and sensors per env
     # was 5 % slower on one thread).
     obst = Obstacles(traffic_boxes, traffic_box_vel, ped_discs, ped_vel)
+    tpar = TrafficParams(sub_dt, vp, cp)
     for e in range(lo, hi):
         k = e - lo
         scr = TrafficScratch(path[k], cand[k], src[k], near[k], blk[k], dec[k])
@@ -115,7 +122,7 @@ def physics_step(world, crowd, sensor, lo, hi):
             for j in range(ms):
                 for k in range(6):
                     traffic_boxes[e, 1 + j, k] = boxes[e, mv + j, k]
-            traffic_env(e, lanes, env_seed, sub_dt, veh, cyc, obst, vp, cp, scr)
+            traffic_env(e, lanes, env_seed, veh, cyc, obst, tpar, scr)
             robot_env(e, robot, peds, veh, cyc, scene, sub_dt, collision, min_ped)
         goals_env(e, peds, scene, params)
         pack_env(e, peds, veh, cyc, scene, params, discs, boxes)

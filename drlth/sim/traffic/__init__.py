@@ -5,7 +5,7 @@ Everything here works on the CSR lane graph of ``drlth.maps.TownMap``
 is one Numba kernel over E envs (:func:`step_traffic`). No torch.
 """
 
-from drlth.sim.traffic.kernels import bicycle_step, idm_accel, traffic_step
+from drlth.sim.traffic.kernels import IdmCoefs, bicycle_step, idm_accel, traffic_step
 from drlth.sim.traffic.lanes import CLASS_CYCLIST, CLASS_VEHICLE, LaneGraph, choose_successor
 from drlth.sim.traffic.params import CyclistParams, VehicleParams
 from drlth.sim.traffic.spawn import (
@@ -22,6 +22,7 @@ __all__ = [
     "CLASS_CYCLIST",
     "CLASS_VEHICLE",
     "CyclistParams",
+    "IdmCoefs",
     "LaneGraph",
     "LaneSpawn",
     "StaticParams",

@@ -84,12 +84,24 @@ _AHEAD = np.bool_(False)
 _ALONGSIDE = np.bool_(True)
 
 
-@njit(cache=True)
-def idm_accel(v, v0, gap, v_lead, a, b, s0, headway, delta):
-    """IDM acceleration [m/s^2] for speed v behind a leader at net ``gap`` moving at ``v_lead``.
+class IdmCoefs(NamedTuple):
+    """The IDM's constants of one agent class (float64; ``params.py``)."""
 
-    ``gap = inf`` gives the free-road term only.
+    a: float  #: maximum acceleration [m/s^2]
+    b: float  #: comfortable deceleration [m/s^2]
+    s0: float  #: minimum gap [m]
+    headway: float  #: time headway T [s]
+    delta: float  #: acceleration exponent
+
+
+@njit(cache=True)
+def idm_accel(v, v0, gap, v_lead, idm):
+    """IDM acceleration [m/s^2] for speed v behind a leader at net ``gap`` moving at ``v_lead``,
+    with the constants ``idm`` (an :class:`IdmCoefs`).
+
+    ``gap = inf`` gives the free-road term only (``s0`` and ``headway`` unused).
     """
+    a, b, s0, headway, delta = idm
     free = 1.0 - (v / max(v0, 1e-3)) ** delta
     if not math.isfinite(gap):
         return a * free
@@ -315,8 +327,9 @@ def _collect(e, corridor, n, veh, cyc, obst, scr):
 
 
 @njit(cache=True)
-def _advance_lane(lane_length, succ_offsets, succ, seed, cls, agent, lane, s, count):
-    # move (lane, s, count) past lane ends; a dead end clamps s at its end
+def _advance_lane(lanes, seed, cls, agent, lane, s, count):
+    # move (lane, s, count) past lane ends of the LaneArrays; a dead end clamps s at its end
+    lane_length, succ_offsets, succ = lanes.lane_length, lanes.succ_offsets, lanes.succ
     while s > lane_length[lane]:
         nxt = choose_successor(succ_offsets, succ, seed, cls, agent, count, lane)
         if nxt < 0:
@@ -367,20 +380,30 @@ class TrafficScratch(NamedTuple):
     #: steering, smallest gap; cyclists' acceleration, new offset, smallest gap
 
 
+class TrafficParams(NamedTuple):
+    """The sub-step and the parameter vectors of :func:`traffic_env`, read only."""
+
+    dt: float  #: sub-step [s]
+    vp: np.ndarray  #: float64 ``VehicleParams.as_array()``
+    cp: np.ndarray  #: float64 ``CyclistParams.as_array()``
+
+
 @njit(cache=True)
-def traffic_env(e, lanes, env_seed, dt, veh, cyc, obst, vp, cp, scr):
+def traffic_env(e, lanes, env_seed, veh, cyc, obst, par, scr):
     """Environment ``e``'s part of :func:`traffic_step` (arguments as there; ``obst``:
-    :class:`Obstacles`), with its :class:`TrafficScratch`. Environments are independent.
+    :class:`Obstacles`, ``par``: :class:`TrafficParams`), with its :class:`TrafficScratch`.
+    Environments are independent.
 
     The phases, each a function inlined here: every vehicle's decision (pure pursuit, IDM
     behind the obstacles in its corridor), vehicles yielding to each other, every
     cyclist's decision (side-step, IDM), then the vehicles' and the cyclists' motion.
     Decisions all read the state before any motion."""
+    dt, vp, cp = par
     scr.dec[:] = 0.0
     seed = env_seed[e]
     _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr)
     _vehicles_yield(e, veh, vp, scr)
-    _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr)
+    _decide_cyclists(e, lanes, seed, veh, cyc, obst, par, scr)
     _move_vehicles(e, lanes, seed, dt, veh, vp, scr)
     _move_cyclists(e, lanes, seed, dt, cyc, obst.boxes, cp, scr)
 
@@ -395,6 +418,8 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
     kv = int(vp[V_LOOKAHEAD] / vp[V_SAMPLE_STEP]) + 2
     a_v = vp[V_ACCEL]
     b_v = vp[V_DECEL]
+    idm_free = IdmCoefs(a_v, b_v, 0.0, 0.0, vp[V_DELTA])
+    idm = IdmCoefs(a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA])
     px = scr.path[0]
     py = scr.path[1]
     pd = scr.path[2]
@@ -453,14 +478,11 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
         )
         m = _collect(e, corridor, n, veh, cyc, obst, scr)
         v0 = veh_vdes[e, i]
-        acc = idm_accel(v, v0, math.inf, 0.0, a_v, b_v, 0.0, 0.0, vp[V_DELTA])
+        acc = idm_accel(v, v0, math.inf, 0.0, idm_free)
         gmin = math.inf
         if math.isfinite(dead):
             gmin = dead - hl
-            acc = min(
-                acc,
-                idm_accel(v, v0, gmin, 0.0, a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]),
-            )
+            acc = min(acc, idm_accel(v, v0, gmin, 0.0, idm))
         for j in range(mv):
             blk_along[i, j] = math.nan
         for k in range(m):
@@ -470,10 +492,7 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
                 blk_gap[i, c_src[k]] = g
                 blk_v[i, c_src[k]] = c_v[k]
                 continue
-            acc = min(
-                acc,
-                idm_accel(v, v0, g, c_v[k], a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]),
-            )
+            acc = min(acc, idm_accel(v, v0, g, c_v[k], idm))
             gmin = min(gmin, g)
         acc_v[i] = acc
         gmin_v[i] = gmin
@@ -483,8 +502,7 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
 def _vehicles_yield(e, veh, vp, scr):
     veh_speed, veh_vdes, veh_active = veh.speed, veh.vdes, veh.active
     mv = veh.pos.shape[1]
-    a_v = vp[V_ACCEL]
-    b_v = vp[V_DECEL]
+    idm = IdmCoefs(vp[V_ACCEL], vp[V_DECEL], vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA])
     blk_along = scr.blk[0]
     blk_gap = scr.blk[1]
     blk_v = scr.blk[2]
@@ -507,27 +525,15 @@ def _vehicles_yield(e, veh, vp, scr):
                 aji = blk_along[j, i]
                 if aij < aji or (aij == aji and i < j):
                     continue
-            acc = min(
-                acc,
-                idm_accel(
-                    v,
-                    v0,
-                    blk_gap[i, j],
-                    blk_v[i, j],
-                    a_v,
-                    b_v,
-                    vp[V_MIN_GAP],
-                    vp[V_HEADWAY],
-                    vp[V_DELTA],
-                ),
-            )
+            acc = min(acc, idm_accel(v, v0, blk_gap[i, j], blk_v[i, j], idm))
             gmin_v[i] = min(gmin_v[i], blk_gap[i, j])
         acc_v[i] = max(acc, -vp[V_MAX_BRAKE])
 
 
 @njit(cache=True, inline="always")
-def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
-    # lateral offset and acceleration of each cyclist
+def _decide_cyclists(e, lanes, seed, veh, cyc, obst, par, scr):
+    # lateral offset and acceleration of each cyclist (par: TrafficParams)
+    dt, cp = par.dt, par.cp
     lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length, succ_offsets, succ = lanes
     cyc_lane, cyc_s, cyc_nchg, cyc_d, cyc_pos = cyc[:5]
     cyc_yaw, cyc_speed, cyc_vdes, cyc_radius, cyc_active = cyc[5:]
@@ -535,6 +541,8 @@ def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
     kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
     a_c = cp[C_ACCEL]
     b_c = cp[C_DECEL]
+    idm_free = IdmCoefs(a_c, b_c, 0.0, 0.0, cp[C_DELTA])
+    idm = IdmCoefs(a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA])
     c_along = scr.cand[0]
     c_lat = scr.cand[1]
     c_et = scr.cand[2]
@@ -597,23 +605,17 @@ def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
                 d1 = min(d1, max(d, c_lat[k] - reach))
         lo = min(d, d1)
         hi = max(d, d1)
-        acc = idm_accel(v, v0, math.inf, 0.0, a_c, b_c, 0.0, 0.0, cp[C_DELTA])
+        acc = idm_accel(v, v0, math.inf, 0.0, idm_free)
         gmin = math.inf
         if math.isfinite(dead):
             gmin = dead - r
-            acc = min(
-                acc,
-                idm_accel(v, v0, gmin, 0.0, a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]),
-            )
+            acc = min(acc, idm_accel(v, v0, gmin, 0.0, idm))
         for k in range(m):
             reach = r + c_en[k] + margin
             g = c_along[k] - c_et[k] - r
             if g <= 0.0 or c_lat[k] + reach <= lo or c_lat[k] - reach >= hi:
                 continue
-            acc = min(
-                acc,
-                idm_accel(v, v0, g, c_v[k], a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]),
-            )
+            acc = min(acc, idm_accel(v, v0, g, c_v[k], idm))
             gmin = min(gmin, g)
         acc_c[i] = max(acc, -cp[C_MAX_BRAKE])
         dnew_c[i] = d1
@@ -681,15 +683,7 @@ def _move_cyclists(e, lanes, seed, dt, cyc, boxes, cp, scr):
         if math.isfinite(gmin_c[i]):
             v1 = min(v1, max(gmin_c[i] - cp[C_HARD_MARGIN], 0.0) / dt)
         lane, s1, cnt = _advance_lane(
-            lane_length,
-            succ_offsets,
-            succ,
-            seed,
-            CLASS_CYCLIST,
-            i,
-            cyc_lane[e, i],
-            cyc_s[e, i] + v1 * dt,
-            cyc_nchg[e, i],
+            lanes, seed, CLASS_CYCLIST, i, cyc_lane[e, i], cyc_s[e, i] + v1 * dt, cyc_nchg[e, i]
         )
         d0 = float(cyc_d[e, i])
         d1 = dnew_c[i]
@@ -756,8 +750,9 @@ def traffic_step(lanes, env_seed, dt, veh, cyc, obst, vp, cp):
     )
     # a serial loop: the world steps the traffic per env inside its step kernel
     # (drlth.sim.physics); this batched form serves direct calls and tests
+    par = TrafficParams(dt, vp, cp)
     for e in range(n_env):
         scr = TrafficScratch(
             path_all[e], cand_all[e], src_all[e], near_all[e], blk_all[e], dec_all[e]
         )
-        traffic_env(e, lanes, env_seed, dt, veh, cyc, obst, vp, cp, scr)
+        traffic_env(e, lanes, env_seed, veh, cyc, obst, par, scr)

@@ -135,7 +135,7 @@ def _lane_candidate(lane, s, rule, lanes, kc, placed, n):
     for i in range(kc.shape[0]):
         if math.hypot(kc[i, 0] - x, kc[i, 1] - y) < kc[i, 2] + half_length:
             return 1, x, y, yaw, d
-    return _gap_check(x, y, yaw, xs, ys, yaws, n, near, far), x, y, yaw, d
+    return _gap_check(x, y, yaw, placed, n, near, far), x, y, yaw, d
 
 
 @njit(cache=True)
@@ -154,13 +154,15 @@ def _below(d2, t):
 
 
 @njit(cache=True)
-def _gap_check(x, y, yaw, xs, ys, yaws, n, near, far):
-    """The spacing test against the n agents placed so far: 0 clear, 1 too close,
-    2 undecided (a distance within rounding of a threshold: redo it with math.hypot).
+def _gap_check(x, y, yaw, placed, n, near, far):
+    """The spacing test against the n agents of ``placed`` (a :class:`PlacedAgents`)
+    placed so far: 0 clear, 1 too close, 2 undecided (a distance within rounding of a
+    threshold: redo it with math.hypot).
 
     Too close to agent j: distance < ``near``, or < ``far`` when heading the same way
     (cos of the yaw difference > 0.5).
     """
+    xs, ys, yaws = placed
     undecided = False
     for j in range(n):
         dx = xs[j] - x

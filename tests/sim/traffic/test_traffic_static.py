@@ -331,7 +331,7 @@ def test_spawn_matches_the_python_loop_bit_for_bit(kind):
 
 
 def test_gap_check_is_exact_or_undecided():
-    from drlth.sim.traffic.spawn import _gap_check
+    from drlth.sim.traffic.spawn import PlacedAgents, _gap_check
 
     rng = np.random.default_rng(9)
     near, far = 5.0, 14.5
@@ -352,7 +352,7 @@ def test_gap_check_is_exact_or_undecided():
             if dj < near or (math.cos(yaws[j] - yaw) > 0.5 and dj < far):
                 want = 1
                 break
-        got = _gap_check(x, y, yaw, xs, ys, yaws, n, near, far)
+        got = _gap_check(x, y, yaw, PlacedAgents(xs, ys, yaws), n, near, far)
         assert got == want or got == 2
         undecided += got == 2
     assert 0 < undecided < 1500

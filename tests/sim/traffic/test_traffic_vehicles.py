@@ -19,6 +19,7 @@ from traffic_graphs import (
 
 from drlth.sim.traffic import (
     CLASS_VEHICLE,
+    IdmCoefs,
     LaneGraph,
     VehicleParams,
     bicycle_step,
@@ -29,6 +30,7 @@ from drlth.sim.traffic import (
 )
 
 P = VehicleParams()
+IDM = IdmCoefs(3.0, 5.0, 5.0, 1.5, 4.0)  # P's accel, decel, min_gap, headway, delta
 
 
 def _idm_reference(v, v0, gap, v_lead, a=3.0, b=5.0, s0=5.0, T=1.5, delta=4.0):
@@ -46,14 +48,14 @@ def test_idm_matches_formula_and_highway_env_constants():
             rng.uniform(1, 60),
             rng.uniform(0, 12),
         )
-        got = idm_accel(v, v0, gap, vl, 3.0, 5.0, 5.0, 1.5, 4.0)
+        got = idm_accel(v, v0, gap, vl, IDM)
         assert got == pytest.approx(_idm_reference(v, v0, gap, vl), rel=1e-12, abs=1e-12)
     # hand-worked: v = 5, v0 = 10, gap 20, leader at rest: s* = 5 + 7.5 + 25 / (2 sqrt 15)
     s_star = 5 + 7.5 + 25 / (2 * math.sqrt(15))
-    assert idm_accel(5.0, 10.0, 20.0, 0.0, 3.0, 5.0, 5.0, 1.5, 4.0) == pytest.approx(
+    assert idm_accel(5.0, 10.0, 20.0, 0.0, IDM) == pytest.approx(
         3 * (1 - 1 / 16 - (s_star / 20) ** 2)
     )
-    assert idm_accel(0.0, 8.0, 5.0, 0.0, 3.0, 5.0, 5.0, 1.5, 4.0) == pytest.approx(0.0)
+    assert idm_accel(0.0, 8.0, 5.0, 0.0, IDM) == pytest.approx(0.0)
 
 
 @pytest.mark.parametrize("steer", [0.3, -0.5])
