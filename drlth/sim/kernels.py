@@ -227,11 +227,13 @@ def goals_env(e, peds, scene, params) -> None:
 
 
 @njit(cache=True)
-def _segment_levels(x0, y0, x1, y1, levels, ox, oy, res, perm):
-    """Walk the segment in steps of at most ``res``. Returns (the largest level met, or
-    -1 when a sample leaves levels 1..``perm``; the number of separate runs over road
-    cells (level 4); the length of the segment over road cells [m]; whether it starts
-    on a road cell)."""
+def _segment_levels(x0, y0, x1, y1, scene, perm):
+    """Walk the segment over the walk levels of ``scene`` (a
+    :class:`~drlth.sim.state.Scene`: ``walkable``, ``ox``, ``oy``, ``res``) in steps of at
+    most ``res``. Returns (the largest level met, or -1 when a sample leaves levels
+    1..``perm``; the number of separate runs over road cells (level 4); the length of the
+    segment over road cells [m]; whether it starts on a road cell)."""
+    levels, ox, oy, res = scene.walkable, scene.ox, scene.oy, scene.res
     length = math.hypot(x1 - x0, y1 - y0)
     n = int(math.ceil(length / res)) + 1
     step = length / n
@@ -321,9 +323,7 @@ def sidewalk_goal(e, i, peds, scene, params):
             cy = hy + rr * math.sin(aa)
             if not point_walkable(cx, cy, levels, ox, oy, res, home_level):
                 continue
-            top, runs, road_len, starts_on_road = _segment_levels(
-                px, py, cx, cy, levels, ox, oy, res, perm
-            )
+            top, runs, road_len, starts_on_road = _segment_levels(px, py, cx, cy, scene, perm)
             if top < 0:
                 continue
             if want_cross:
@@ -373,7 +373,7 @@ def preferred_velocities(
 
 
 @njit(cache=True)
-def robot_env(e, robot, peds, veh, cyc, scene, dt: float, collision, min_ped) -> None:
+def robot_env(e, robot, peds, veh, cyc, scene, dt: float, buf) -> None:
     """Move the robot of environment ``e`` by one physics sub-step and record its first
     collision.
 
@@ -388,9 +388,11 @@ def robot_env(e, robot, peds, veh, cyc, scene, dt: float, collision, min_ped) ->
         what the robot may hit.
     :param scene: :class:`~drlth.sim.state.Scene`: the static boxes and the drivable grid.
     :param dt: the sub-step [s].
-    :param collision: int8 [E] in/out: first collision class of the control step.
-    :param min_ped: float64 [E] in/out: smallest pedestrian distance [m].
+    :param buf: :class:`~drlth.sim.state.StepBuffers`: its ``collision`` (int8 [E], first
+        collision class of the control step) and ``min_ped`` (float64 [E], smallest
+        pedestrian distance [m]), in/out.
     """
+    collision, min_ped = buf.collision, buf.min_ped
     pose, v, w = robot[:3]
     x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
     pose[e, 0] = x

@@ -88,7 +88,7 @@ def physics_step(world, crowd, sensor, lo, hi):
     ped_vel, blocked = peds.vel, peds.blocked
     n_sub, sub_dt = params.n_sub, params.sub_dt
     env_seed, vp, cp = params.env_seed, params.vp, params.cp
-    discs, boxes, traffic_boxes, traffic_box_vel, collision, min_ped = buf
+    discs, boxes, traffic_boxes, traffic_box_vel = buf[:4]  # (robot_env takes buf)
     mp = peds.active.shape[1]
     mv = veh.pos.shape[1]
     ms = scene.static_active.shape[1]
@@ -123,7 +123,7 @@ def physics_step(world, crowd, sensor, lo, hi):
                 for k in range(6):
                     traffic_boxes[e, 1 + j, k] = boxes[e, mv + j, k]
             traffic_env(e, lanes, env_seed, veh, cyc, obst, tpar, scr)
-            robot_env(e, robot, peds, veh, cyc, scene, sub_dt, collision, min_ped)
+            robot_env(e, robot, peds, veh, cyc, scene, sub_dt, buf)
         goals_env(e, peds, scene, params)
         pack_env(e, peds, veh, cyc, scene, params, discs, boxes)
     if sensor is not None:

@@ -36,7 +36,9 @@ def _reference_step(w, v_cmd, w_cmd):
     collision = np.zeros(E, np.int8)
     min_ped = np.full(E, np.inf)
     # the groups of the world's arrays, as the stage functions take them (views: in place)
-    robot, peds, veh, cyc, _, scene, params, _ = w._physics_groups(v_cmd, w_cmd, collision, min_ped)
+    robot, peds, veh, cyc, _, scene, params, buf = w._physics_groups(
+        v_cmd, w_cmd, collision, min_ped
+    )
     rb, rv = w._traffic_boxes[:, :1], w._traffic_box_vel[:, :1]
     Mp = w.ped_pos.shape[1]
     Mv = tr.veh_pos.shape[1]
@@ -58,7 +60,7 @@ def _reference_step(w, v_cmd, w_cmd):
             vehicle_params=w._vehicle_params, cyclist_params=w._cyclist_params,
         )  # fmt: skip
         for e in range(E):
-            robot_env(e, robot, peds, veh, cyc, scene, w.sub_dt, collision, min_ped)
+            robot_env(e, robot, peds, veh, cyc, scene, w.sub_dt, buf)
     for e in range(E):
         goals_env(e, peds, scene, params)
     w._pack_primitives()
