@@ -20,6 +20,7 @@ from drlth.sim.geometry import (
     HIT_STATIC,
     HIT_VEHICLE,
     NO_COLLISION,
+    OrientedBox,
     box_box_overlap,
     box_off_grid,
     disc_box_distance,
@@ -80,6 +81,7 @@ def robot_collision(e, robot, peds, veh, cyc, scene):
     static_box, static_active = scene.static_box[e], scene.static_active[e]
     drivable, ox, oy, res = scene.drivable, scene.ox, scene.oy, scene.res
     x, y, yaw = pose[0], pose[1], pose[2]
+    footprint = OrientedBox(x, y, yaw, hl, hw)
     hit = NO_COLLISION
     dmin = np.inf
     for i in range(ped_pos.shape[0]):
@@ -101,33 +103,22 @@ def robot_collision(e, robot, peds, veh, cyc, scene):
                 return HIT_CYCLIST, dmin
     for i in range(veh_pos.shape[0]):
         if veh_active[i] and box_box_overlap(
-            x,
-            y,
-            yaw,
-            hl,
-            hw,
-            veh_pos[i, 0],
-            veh_pos[i, 1],
-            veh_yaw[i],
-            0.5 * veh_length[i],
-            0.5 * veh_width[i],
+            footprint,
+            OrientedBox(
+                veh_pos[i, 0], veh_pos[i, 1], veh_yaw[i], 0.5 * veh_length[i], 0.5 * veh_width[i]
+            ),
         ):
             return HIT_VEHICLE, dmin
     for i in range(static_box.shape[0]):
         if static_active[i] and box_box_overlap(
-            x,
-            y,
-            yaw,
-            hl,
-            hw,
-            static_box[i, 0],
-            static_box[i, 1],
-            static_box[i, 2],
-            static_box[i, 3],
-            static_box[i, 4],
-        ):
+            footprint,
+            OrientedBox(
+                static_box[i, 0], static_box[i, 1], static_box[i, 2], static_box[i, 3],
+                static_box[i, 4],
+            ),
+        ):  # fmt: skip
             return HIT_STATIC, dmin
-    if box_off_grid(x, y, yaw, hl, hw, drivable, ox, oy, res, res):
+    if box_off_grid(footprint, drivable, ox, oy, res, res):
         return HIT_OFFROAD, dmin
     return NO_COLLISION, dmin
 
@@ -236,11 +227,13 @@ def goals_env(e, peds, scene, params) -> None:
 
 
 @njit(cache=True)
-def _segment_levels(x0, y0, x1, y1, levels, ox, oy, res, perm):
-    """Walk the segment in steps of at most ``res``. Returns (the largest level met, or
-    -1 when a sample leaves levels 1..``perm``; the number of separate runs over road
-    cells (level 4); the length of the segment over road cells [m]; whether it starts
-    on a road cell)."""
+def _segment_levels(x0, y0, x1, y1, scene, perm):
+    """Walk the segment over the walk levels of ``scene`` (a
+    :class:`~drlth.sim.state.Scene`: ``walkable``, ``ox``, ``oy``, ``res``) in steps of at
+    most ``res``. Returns (the largest level met, or -1 when a sample leaves levels
+    1..``perm``; the number of separate runs over road cells (level 4); the length of the
+    segment over road cells [m]; whether it starts on a road cell)."""
+    levels, ox, oy, res = scene.walkable, scene.ox, scene.oy, scene.res
     length = math.hypot(x1 - x0, y1 - y0)
     n = int(math.ceil(length / res)) + 1
     step = length / n
@@ -330,9 +323,7 @@ def sidewalk_goal(e, i, peds, scene, params):
             cy = hy + rr * math.sin(aa)
             if not point_walkable(cx, cy, levels, ox, oy, res, home_level):
                 continue
-            top, runs, road_len, starts_on_road = _segment_levels(
-                px, py, cx, cy, levels, ox, oy, res, perm
-            )
+            top, runs, road_len, starts_on_road = _segment_levels(px, py, cx, cy, scene, perm)
             if top < 0:
                 continue
             if want_cross:
@@ -382,7 +373,7 @@ def preferred_velocities(
 
 
 @njit(cache=True)
-def robot_env(e, robot, peds, veh, cyc, scene, dt: float, collision, min_ped) -> None:
+def robot_env(e, robot, peds, veh, cyc, scene, dt: float, buf) -> None:
     """Move the robot of environment ``e`` by one physics sub-step and record its first
     collision.
 
@@ -397,9 +388,11 @@ def robot_env(e, robot, peds, veh, cyc, scene, dt: float, collision, min_ped) ->
         what the robot may hit.
     :param scene: :class:`~drlth.sim.state.Scene`: the static boxes and the drivable grid.
     :param dt: the sub-step [s].
-    :param collision: int8 [E] in/out: first collision class of the control step.
-    :param min_ped: float64 [E] in/out: smallest pedestrian distance [m].
+    :param buf: :class:`~drlth.sim.state.StepBuffers`: its ``collision`` (int8 [E], first
+        collision class of the control step) and ``min_ped`` (float64 [E], smallest
+        pedestrian distance [m]), in/out.
     """
+    collision, min_ped = buf.collision, buf.min_ped
     pose, v, w = robot[:3]
     x, y, yaw = unicycle_step(pose[e, 0], pose[e, 1], pose[e, 2], v[e], w[e], dt)
     pose[e, 0] = x

@@ -33,7 +33,13 @@ from numba import njit
 from drlth.sim.crowd.orca import orca_env
 from drlth.sim.kernels import goals_env, integrate_env, pack_env, robot_env
 from drlth.sim.sensors.rig import observe_env
-from drlth.sim.traffic.kernels import Obstacles, TrafficScratch, traffic_env, traffic_scratch
+from drlth.sim.traffic.kernels import (
+    Obstacles,
+    TrafficParams,
+    TrafficScratch,
+    traffic_env,
+    traffic_scratch,
+)
 
 
 @njit(cache=True)
@@ -48,22 +54,25 @@ def _orca_env(e, c):
 
 
 @njit(cache=True, nogil=True)
-def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor, lo, hi):
+def physics_step(world, crowd, sensor, lo, hi):
     """Advance environments ``lo`` to ``hi - 1`` by ``params.n_sub`` physics sub-steps of
     ``params.sub_dt`` seconds (:func:`run_chunks` calls it for each chunk of envs, on
     its own thread; it releases the GIL).
 
-    :param robot: :class:`~drlth.sim.state.Robot`, the pose in/out.
-    :param peds: :class:`~drlth.sim.state.Pedestrians`, in/out.
-    :param veh: :class:`~drlth.sim.state.Vehicles` and ``cyc``
-        :class:`~drlth.sim.state.Cyclists`, in/out.
-    :param lanes: :class:`~drlth.sim.state.LaneArrays` (``LaneGraph.arrays()``).
-    :param scene: :class:`~drlth.sim.state.Scene`: static obstacles and grids
-        (``walkable`` holds the walk levels).
-    :param params: :class:`~drlth.sim.state.StepParams`.
-    :param buf: :class:`~drlth.sim.state.StepBuffers`: the sensor primitives, rewritten
-        after every sub-step and at the end, the traffic's scratch boxes, and the step's
-        first collision class and smallest pedestrian distance, in/out.
+    :param world: :class:`~drlth.sim.state.PhysicsArgs` (``World._physics_groups``), the
+        groups
+
+        - ``robot``: :class:`~drlth.sim.state.Robot`, the pose in/out;
+        - ``peds``: :class:`~drlth.sim.state.Pedestrians`, in/out;
+        - ``veh``: :class:`~drlth.sim.state.Vehicles` and ``cyc``
+          :class:`~drlth.sim.state.Cyclists`, in/out;
+        - ``lanes``: :class:`~drlth.sim.state.LaneArrays` (``LaneGraph.arrays()``);
+        - ``scene``: :class:`~drlth.sim.state.Scene`: static obstacles and grids
+          (``walkable`` holds the walk levels);
+        - ``params``: :class:`~drlth.sim.state.StepParams`;
+        - ``buf``: :class:`~drlth.sim.state.StepBuffers`: the sensor primitives, rewritten
+          after every sub-step and at the end, the traffic's scratch boxes, and the step's
+          first collision class and smallest pedestrian distance, in/out.
     :param crowd: ``None`` (the pedestrians' velocities are already set), or first set
         them with ORCA, as :func:`~drlth.sim.crowd.orca.orca_velocities` would: an
         :class:`~drlth.sim.crowd.orca.OrcaStep` over ``peds``' arrays.
@@ -72,13 +81,14 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
         :class:`~drlth.sim.sensors.rig.SensorArgs` (``SensorRig.kernel_args``).
     :param lo: the first env of the chunk; ``hi``: one past its last.
     """
+    robot, peds, veh, cyc, lanes, scene, params, buf = world
     # the fields the step itself reads, as locals (the stage functions take the groups)
     pose, v_cmd = robot.pose, robot.v_cmd
     hl, hw, rh = robot.half_length, robot.half_width, robot.height
     ped_vel, blocked = peds.vel, peds.blocked
     n_sub, sub_dt = params.n_sub, params.sub_dt
     env_seed, vp, cp = params.env_seed, params.vp, params.cp
-    discs, boxes, traffic_boxes, traffic_box_vel, collision, min_ped = buf
+    discs, boxes, traffic_boxes, traffic_box_vel = buf[:4]  # (robot_env takes buf)
     mp = peds.active.shape[1]
     mv = veh.pos.shape[1]
     ms = scene.static_active.shape[1]
@@ -90,6 +100,7 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
     # the other keeps the sensor tables in cache; interleaving physics and sensors per env
     # was 5 % slower on one thread).
     obst = Obstacles(traffic_boxes, traffic_box_vel, ped_discs, ped_vel)
+    tpar = TrafficParams(sub_dt, vp, cp)
     for e in range(lo, hi):
         k = e - lo
         scr = TrafficScratch(path[k], cand[k], src[k], near[k], blk[k], dec[k])
@@ -111,8 +122,8 @@ def physics_step(robot, peds, veh, cyc, lanes, scene, params, buf, crowd, sensor
             for j in range(ms):
                 for k in range(6):
                     traffic_boxes[e, 1 + j, k] = boxes[e, mv + j, k]
-            traffic_env(e, lanes, env_seed, sub_dt, veh, cyc, obst, vp, cp, scr)
-            robot_env(e, robot, peds, veh, cyc, scene, sub_dt, collision, min_ped)
+            traffic_env(e, lanes, env_seed, veh, cyc, obst, tpar, scr)
+            robot_env(e, robot, peds, veh, cyc, scene, sub_dt, buf)
         goals_env(e, peds, scene, params)
         pack_env(e, peds, veh, cyc, scene, params, discs, boxes)
     if sensor is not None:

@@ -40,6 +40,7 @@ from drlth.sim.geometry import disc_box_distance
 from drlth.sim.traffic.lanes import (
     CLASS_CYCLIST,
     CLASS_VEHICLE,
+    PathStart,
     choose_successor,
     lane_pose_at,
     point_index,
@@ -77,18 +78,30 @@ from drlth.sim.traffic.params import (
     V_WHEELBASE_RATIO,
 )
 
-# _collect's ``alongside``: numpy booleans, not literals (a literal would compile the
+# Corridor.alongside: numpy booleans, not literals (a literal would compile the
 # candidate search once for the vehicles and once for the cyclists)
 _AHEAD = np.bool_(False)
 _ALONGSIDE = np.bool_(True)
 
 
-@njit(cache=True)
-def idm_accel(v, v0, gap, v_lead, a, b, s0, headway, delta):
-    """IDM acceleration [m/s^2] for speed v behind a leader at net ``gap`` moving at ``v_lead``.
+class IdmCoefs(NamedTuple):
+    """The IDM's constants of one agent class (float64; ``params.py``)."""
 
-    ``gap = inf`` gives the free-road term only.
+    a: float  #: maximum acceleration [m/s^2]
+    b: float  #: comfortable deceleration [m/s^2]
+    s0: float  #: minimum gap [m]
+    headway: float  #: time headway T [s]
+    delta: float  #: acceleration exponent
+
+
+@njit(cache=True)
+def idm_accel(v, v0, gap, v_lead, idm):
+    """IDM acceleration [m/s^2] for speed v behind a leader at net ``gap`` moving at ``v_lead``,
+    with the constants ``idm`` (an :class:`IdmCoefs`).
+
+    ``gap = inf`` gives the free-road term only (``s0`` and ``headway`` unused).
     """
+    a, b, s0, headway, delta = idm
     free = 1.0 - (v / max(v0, 1e-3)) ** delta
     if not math.isfinite(gap):
         return a * free
@@ -163,10 +176,21 @@ def _box_extent(oc, os_, hl, hw, tc, ts):
     return hl * c + hw * s, hl * s + hw * c
 
 
+class Corridor(NamedTuple):
+    """Whose corridor :func:`_collect` searches, and how wide."""
+
+    ego_cls: int  #: the ego's class (``CLASS_VEHICLE``, ``CLASS_CYCLIST``), not an obstacle
+    ego_idx: int  #: int64 the ego's index in its class
+    reach: float  #: float64 pre-filter margin around the path samples' bounding box [m]
+    lat_keep: float  #: float64 an obstacle counts when its |lat| - extent is below this [m]
+    alongside: np.bool_  #: bool also an obstacle whose far end is still ahead
+
+
 @njit(cache=True)
-def _collect(e, ego_cls, ego_idx, reach, lat_keep, alongside, n, veh, cyc, obst, scr):
+def _collect(e, corridor, n, veh, cyc, obst, scr):
     """Fill the candidate rows of ``scr.cand`` with every obstacle ahead on the path (the
-    first ``n`` samples of ``scr.path``) whose |lat| - extent < lat_keep.
+    first ``n`` samples of ``scr.path``) whose |lat| - extent < lat_keep (``corridor``: a
+    :class:`Corridor`).
 
     Returns the number of candidates. ``reach``: pre-filter margin [m] around the
     bounding box of the path samples. ``scr.src`` gets the vehicle index of a
@@ -175,6 +199,7 @@ def _collect(e, ego_cls, ego_idx, reach, lat_keep, alongside, n, veh, cyc, obst,
     obstacle whose far end is still ahead (along + extent > 0) counts too.
     ``veh`` / ``cyc``: the traffic groups; ``obst``: :class:`Obstacles`.
     """
+    ego_cls, ego_idx, reach, lat_keep, alongside = corridor
     px, py, pd = scr.path[0], scr.path[1], scr.path[2]
     cand = scr.cand
     c_along, c_lat, c_et, c_en, c_v = cand[0], cand[1], cand[2], cand[3], cand[4]
@@ -302,8 +327,9 @@ def _collect(e, ego_cls, ego_idx, reach, lat_keep, alongside, n, veh, cyc, obst,
 
 
 @njit(cache=True)
-def _advance_lane(lane_length, succ_offsets, succ, seed, cls, agent, lane, s, count):
-    # move (lane, s, count) past lane ends; a dead end clamps s at its end
+def _advance_lane(lanes, seed, cls, agent, lane, s, count):
+    # move (lane, s, count) past lane ends of the LaneArrays; a dead end clamps s at its end
+    lane_length, succ_offsets, succ = lanes.lane_length, lanes.succ_offsets, lanes.succ
     while s > lane_length[lane]:
         nxt = choose_successor(succ_offsets, succ, seed, cls, agent, count, lane)
         if nxt < 0:
@@ -354,20 +380,30 @@ class TrafficScratch(NamedTuple):
     #: steering, smallest gap; cyclists' acceleration, new offset, smallest gap
 
 
+class TrafficParams(NamedTuple):
+    """The sub-step and the parameter vectors of :func:`traffic_env`, read only."""
+
+    dt: float  #: sub-step [s]
+    vp: np.ndarray  #: float64 ``VehicleParams.as_array()``
+    cp: np.ndarray  #: float64 ``CyclistParams.as_array()``
+
+
 @njit(cache=True)
-def traffic_env(e, lanes, env_seed, dt, veh, cyc, obst, vp, cp, scr):
+def traffic_env(e, lanes, env_seed, veh, cyc, obst, par, scr):
     """Environment ``e``'s part of :func:`traffic_step` (arguments as there; ``obst``:
-    :class:`Obstacles`), with its :class:`TrafficScratch`. Environments are independent.
+    :class:`Obstacles`, ``par``: :class:`TrafficParams`), with its :class:`TrafficScratch`.
+    Environments are independent.
 
     The phases, each a function inlined here: every vehicle's decision (pure pursuit, IDM
     behind the obstacles in its corridor), vehicles yielding to each other, every
     cyclist's decision (side-step, IDM), then the vehicles' and the cyclists' motion.
     Decisions all read the state before any motion."""
+    dt, vp, cp = par
     scr.dec[:] = 0.0
     seed = env_seed[e]
     _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr)
     _vehicles_yield(e, veh, vp, scr)
-    _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr)
+    _decide_cyclists(e, lanes, seed, veh, cyc, obst, par, scr)
     _move_vehicles(e, lanes, seed, dt, veh, vp, scr)
     _move_cyclists(e, lanes, seed, dt, cyc, obst.boxes, cp, scr)
 
@@ -382,6 +418,8 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
     kv = int(vp[V_LOOKAHEAD] / vp[V_SAMPLE_STEP]) + 2
     a_v = vp[V_ACCEL]
     b_v = vp[V_DECEL]
+    idm_free = IdmCoefs(a_v, b_v, 0.0, 0.0, vp[V_DELTA])
+    idm = IdmCoefs(a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA])
     px = scr.path[0]
     py = scr.path[1]
     pd = scr.path[2]
@@ -405,27 +443,10 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
         yaw = float(veh_yaw[e, i])
         ex = float(veh_pos[e, i, 0])
         ey = float(veh_pos[e, i, 1])
-        n, dead = sample_path(
-            lane_offsets,
-            lane_xy,
-            lane_s,
-            lane_yaw,
-            lane_width,
-            lane_length,
-            succ_offsets,
-            succ,
-            seed,
-            CLASS_VEHICLE,
-            i,
-            veh_lane[e, i],
-            float(veh_s[e, i]),
-            veh_nchg[e, i],
-            vp[V_SAMPLE_STEP],
-            kv,
-            px,
-            py,
-            pd,
+        start = PathStart(
+            seed, CLASS_VEHICLE, i, veh_lane[e, i], float(veh_s[e, i]), veh_nchg[e, i]
         )
+        n, dead = sample_path(lanes, start, vp[V_SAMPLE_STEP], kv, scr.path)
         # pure pursuit towards the path point l_d ahead of the rear axle
         ld = max(vp[V_PURSUIT_MIN], vp[V_PURSUIT_GAIN] * v)
         target = max(ld - 0.5 * wb, 0.5)
@@ -452,28 +473,16 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
         ms = vp[V_MAX_STEER]
         steer_v[i] = min(max(steer, -ms), ms)
         # IDM behind the most constraining obstacle in the corridor
-        m = _collect(
-            e,
-            CLASS_VEHICLE,
-            i,
-            hw + vp[V_CORRIDOR_MARGIN] + 3.5,
-            hw + vp[V_CORRIDOR_MARGIN],
-            _AHEAD,
-            n,
-            veh,
-            cyc,
-            obst,
-            scr,
+        corridor = Corridor(
+            CLASS_VEHICLE, i, hw + vp[V_CORRIDOR_MARGIN] + 3.5, hw + vp[V_CORRIDOR_MARGIN], _AHEAD
         )
+        m = _collect(e, corridor, n, veh, cyc, obst, scr)
         v0 = veh_vdes[e, i]
-        acc = idm_accel(v, v0, math.inf, 0.0, a_v, b_v, 0.0, 0.0, vp[V_DELTA])
+        acc = idm_accel(v, v0, math.inf, 0.0, idm_free)
         gmin = math.inf
         if math.isfinite(dead):
             gmin = dead - hl
-            acc = min(
-                acc,
-                idm_accel(v, v0, gmin, 0.0, a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]),
-            )
+            acc = min(acc, idm_accel(v, v0, gmin, 0.0, idm))
         for j in range(mv):
             blk_along[i, j] = math.nan
         for k in range(m):
@@ -483,10 +492,7 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
                 blk_gap[i, c_src[k]] = g
                 blk_v[i, c_src[k]] = c_v[k]
                 continue
-            acc = min(
-                acc,
-                idm_accel(v, v0, g, c_v[k], a_v, b_v, vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA]),
-            )
+            acc = min(acc, idm_accel(v, v0, g, c_v[k], idm))
             gmin = min(gmin, g)
         acc_v[i] = acc
         gmin_v[i] = gmin
@@ -496,8 +502,7 @@ def _decide_vehicles(e, lanes, seed, veh, cyc, obst, vp, scr):
 def _vehicles_yield(e, veh, vp, scr):
     veh_speed, veh_vdes, veh_active = veh.speed, veh.vdes, veh.active
     mv = veh.pos.shape[1]
-    a_v = vp[V_ACCEL]
-    b_v = vp[V_DECEL]
+    idm = IdmCoefs(vp[V_ACCEL], vp[V_DECEL], vp[V_MIN_GAP], vp[V_HEADWAY], vp[V_DELTA])
     blk_along = scr.blk[0]
     blk_gap = scr.blk[1]
     blk_v = scr.blk[2]
@@ -520,27 +525,15 @@ def _vehicles_yield(e, veh, vp, scr):
                 aji = blk_along[j, i]
                 if aij < aji or (aij == aji and i < j):
                     continue
-            acc = min(
-                acc,
-                idm_accel(
-                    v,
-                    v0,
-                    blk_gap[i, j],
-                    blk_v[i, j],
-                    a_v,
-                    b_v,
-                    vp[V_MIN_GAP],
-                    vp[V_HEADWAY],
-                    vp[V_DELTA],
-                ),
-            )
+            acc = min(acc, idm_accel(v, v0, blk_gap[i, j], blk_v[i, j], idm))
             gmin_v[i] = min(gmin_v[i], blk_gap[i, j])
         acc_v[i] = max(acc, -vp[V_MAX_BRAKE])
 
 
 @njit(cache=True, inline="always")
-def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
-    # lateral offset and acceleration of each cyclist
+def _decide_cyclists(e, lanes, seed, veh, cyc, obst, par, scr):
+    # lateral offset and acceleration of each cyclist (par: TrafficParams)
+    dt, cp = par.dt, par.cp
     lane_offsets, lane_xy, lane_s, lane_yaw, lane_width, lane_length, succ_offsets, succ = lanes
     cyc_lane, cyc_s, cyc_nchg, cyc_d, cyc_pos = cyc[:5]
     cyc_yaw, cyc_speed, cyc_vdes, cyc_radius, cyc_active = cyc[5:]
@@ -548,9 +541,8 @@ def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
     kc = int(cp[C_LOOKAHEAD] / cp[C_SAMPLE_STEP]) + 2
     a_c = cp[C_ACCEL]
     b_c = cp[C_DECEL]
-    px = scr.path[0]
-    py = scr.path[1]
-    pd = scr.path[2]
+    idm_free = IdmCoefs(a_c, b_c, 0.0, 0.0, cp[C_DELTA])
+    idm = IdmCoefs(a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA])
     c_along = scr.cand[0]
     c_lat = scr.cand[1]
     c_et = scr.cand[2]
@@ -569,43 +561,15 @@ def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
         d = float(cyc_d[e, i])
         j = point_index(lane_offsets, lane_s, lane, s)
         cx, cy, _, w = lane_pose_at(lane_xy, lane_s, lane_yaw, lane_width, j, s)
-        n, dead = sample_path(
-            lane_offsets,
-            lane_xy,
-            lane_s,
-            lane_yaw,
-            lane_width,
-            lane_length,
-            succ_offsets,
-            succ,
-            seed,
-            CLASS_CYCLIST,
-            i,
-            lane,
-            s,
-            cyc_nchg[e, i],
-            cp[C_SAMPLE_STEP],
-            kc,
-            px,
-            py,
-            pd,
-        )
+        start = PathStart(seed, CLASS_CYCLIST, i, lane, s, cyc_nchg[e, i])
+        n, dead = sample_path(lanes, start, cp[C_SAMPLE_STEP], kc, scr.path)
         margin = cp[C_CORRIDOR_MARGIN]
         d_lim = max(0.5 * w - r - 0.05, 0.0)
         d_base = min(max(-(0.5 * w - cp[C_EDGE_MARGIN]), -d_lim), d_lim)
-        m = _collect(
-            e,
-            CLASS_CYCLIST,
-            i,
-            0.5 * w + r + margin + 3.5,
-            0.5 * w + r + margin,
-            _ALONGSIDE,
-            n,
-            veh,
-            cyc,
-            obst,
-            scr,
+        corridor = Corridor(
+            CLASS_CYCLIST, i, 0.5 * w + r + margin + 3.5, 0.5 * w + r + margin, _ALONGSIDE
         )
+        m = _collect(e, corridor, n, veh, cyc, obst, scr)
         # side-step: the nearest slow obstacle blocking the riding line
         v0 = cyc_vdes[e, i]
         d_t = d_base
@@ -641,23 +605,17 @@ def _decide_cyclists(e, lanes, seed, dt, veh, cyc, obst, cp, scr):
                 d1 = min(d1, max(d, c_lat[k] - reach))
         lo = min(d, d1)
         hi = max(d, d1)
-        acc = idm_accel(v, v0, math.inf, 0.0, a_c, b_c, 0.0, 0.0, cp[C_DELTA])
+        acc = idm_accel(v, v0, math.inf, 0.0, idm_free)
         gmin = math.inf
         if math.isfinite(dead):
             gmin = dead - r
-            acc = min(
-                acc,
-                idm_accel(v, v0, gmin, 0.0, a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]),
-            )
+            acc = min(acc, idm_accel(v, v0, gmin, 0.0, idm))
         for k in range(m):
             reach = r + c_en[k] + margin
             g = c_along[k] - c_et[k] - r
             if g <= 0.0 or c_lat[k] + reach <= lo or c_lat[k] - reach >= hi:
                 continue
-            acc = min(
-                acc,
-                idm_accel(v, v0, g, c_v[k], a_c, b_c, cp[C_MIN_GAP], cp[C_HEADWAY], cp[C_DELTA]),
-            )
+            acc = min(acc, idm_accel(v, v0, g, c_v[k], idm))
             gmin = min(gmin, g)
         acc_c[i] = max(acc, -cp[C_MAX_BRAKE])
         dnew_c[i] = d1
@@ -725,15 +683,7 @@ def _move_cyclists(e, lanes, seed, dt, cyc, boxes, cp, scr):
         if math.isfinite(gmin_c[i]):
             v1 = min(v1, max(gmin_c[i] - cp[C_HARD_MARGIN], 0.0) / dt)
         lane, s1, cnt = _advance_lane(
-            lane_length,
-            succ_offsets,
-            succ,
-            seed,
-            CLASS_CYCLIST,
-            i,
-            cyc_lane[e, i],
-            cyc_s[e, i] + v1 * dt,
-            cyc_nchg[e, i],
+            lanes, seed, CLASS_CYCLIST, i, cyc_lane[e, i], cyc_s[e, i] + v1 * dt, cyc_nchg[e, i]
         )
         d0 = float(cyc_d[e, i])
         d1 = dnew_c[i]
@@ -778,11 +728,11 @@ def _move_cyclists(e, lanes, seed, dt, cyc, boxes, cp, scr):
 
 
 @njit(cache=True)
-def traffic_step(lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel, vp, cp):
+def traffic_step(lanes, env_seed, dt, veh, cyc, obst, vp, cp):
     """Advance vehicles and cyclists of E envs by ``dt`` seconds, in place.
 
     Shapes: vehicles [E, Mv] (``veh.pos`` [E, Mv, 2]); cyclists [E, Mc]
-    (``cyc.pos`` [E, Mc, 2]); other obstacles ``boxes``
+    (``cyc.pos`` [E, Mc, 2]); other obstacles ``obst`` (:class:`Obstacles`): ``boxes``
     [E, Mb, 6] (cx, cy, yaw, hl, hw, h; hl 0 = unused: robot, static obstacles)
     with world velocities ``box_vel`` [E, Mb, 2], ``discs`` [E, Md, 4]
     (x, y, r, h; r 0 = unused: pedestrians) with ``disc_vel`` [E, Md, 2];
@@ -793,15 +743,16 @@ def traffic_step(lanes, env_seed, dt, veh, cyc, boxes, box_vel, discs, disc_vel,
     :param veh: :class:`~drlth.sim.state.Vehicles`, ``cyc``
         :class:`~drlth.sim.state.Cyclists`: in/out.
     """
+    boxes, discs = obst.boxes, obst.discs
     n_env = veh.pos.shape[0]
     path_all, cand_all, src_all, near_all, blk_all, dec_all = traffic_scratch(
         n_env, veh.pos.shape[1], cyc.pos.shape[1], boxes.shape[1], discs.shape[1], vp, cp
     )
     # a serial loop: the world steps the traffic per env inside its step kernel
     # (drlth.sim.physics); this batched form serves direct calls and tests
-    obst = Obstacles(boxes, box_vel, discs, disc_vel)
+    par = TrafficParams(dt, vp, cp)
     for e in range(n_env):
         scr = TrafficScratch(
             path_all[e], cand_all[e], src_all[e], near_all[e], blk_all[e], dec_all[e]
         )
-        traffic_env(e, lanes, env_seed, dt, veh, cyc, obst, vp, cp, scr)
+        traffic_env(e, lanes, env_seed, veh, cyc, obst, par, scr)
