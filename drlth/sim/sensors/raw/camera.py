@@ -44,8 +44,8 @@ from numba import njit
 
 from drlth.errors import ConfigError
 from drlth.sim.rng import mix64
+from drlth.sim.sensors.camera import CameraView, Prism, camera_tables
 from drlth.sim.sensors.camera import _bbox as prism_bbox
-from drlth.sim.sensors.camera import camera_tables
 from drlth.sim.sensors.config import SensorConfig
 from drlth.sim.sensors.lidar import slab_2d
 from drlth.sim.sensors.noise import stream_key
@@ -401,6 +401,7 @@ def _agents(pose, agents, ct, ww, hh, scratch, label):
     cam_h = ct.cam_h
     cp = math.cos(ct.pitch)
     sp = math.sin(ct.pitch)
+    view = CameraView(cam_h, cp, sp, ct.focal, ww, hh)
     tdx = ct.dx
     tdy = ct.dy
     tdz = ct.dz
@@ -418,7 +419,7 @@ def _agents(pose, agents, ct, ww, hh, scratch, label):
             continue
         in_fpv = not (gap > ct.max_range)
         hgt = float(discs[i, 3])
-        u0, u1, v0, v1 = prism_bbox(qx, qy, r, r, hgt, cam_h, cp, sp, ct.focal, ww, hh)
+        u0, u1, v0, v1 = prism_bbox(Prism(qx, qy, r, r, hgt), view)
         for vv in range(v0, v1 + 1):
             for uu in range(u0, u1 + 1):
                 p = vv * ww + uu
@@ -469,7 +470,7 @@ def _agents(pose, agents, ct, ww, hh, scratch, label):
         ex = abs(hl * cb) + abs(hw * sb)
         ey = abs(hl * sb) + abs(hw * cb)
         hgt = float(boxes[i, 5])
-        u0, u1, v0, v1 = prism_bbox(qx, qy, ex, ey, hgt, cam_h, cp, sp, ct.focal, ww, hh)
+        u0, u1, v0, v1 = prism_bbox(Prism(qx, qy, ex, ey, hgt), view)
         lx = -(cb * qx + sb * qy)
         ly = -(-sb * qx + cb * qy)
         for vv in range(v0, v1 + 1):
