@@ -239,13 +239,15 @@ def _cut(xy, s, lo, hi, p0x, p0y, p1x, p1y):
     cut[k, 0] = p1x
     cut[k, 1] = p1y
     out = np.empty((m + 2, 2))
-    out[0] = cut[0]
+    out[0, 0] = cut[0, 0]  # element by element: a row copy compiles Numba's shape-error path
+    out[0, 1] = cut[0, 1]
     n = 1
     for i in range(1, m + 2):
         dx = cut[i, 0] - cut[i - 1, 0]
         dy = cut[i, 1] - cut[i - 1, 1]
         if math.sqrt(dx * dx + dy * dy) > 1e-6:
-            out[n] = cut[i]
+            out[n, 0] = cut[i, 0]
+            out[n, 1] = cut[i, 1]
             n += 1
     return out[:n]
 

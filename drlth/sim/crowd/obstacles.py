@@ -427,7 +427,8 @@ def _build_kernel(raw, raw_poly, raw_count, out):
                     optimal = i
             if top + min_left + min_right > buf.shape[0]:
                 grown = np.empty(2 * buf.shape[0] + min_left + min_right, np.int32)
-                grown[:top] = buf[:top]
+                for q in range(top):  # a loop: a slice copy compiles Numba's shape-error path
+                    grown[q] = buf[q]
                 buf = grown
             lstart = top
             rstart = top + min_left

@@ -148,6 +148,23 @@ def test_obstacle_structure_matches_pyrvo():
     assert sorted(obs.tree_edge[0, :n].tolist()) == list(range(n))
 
 
+def test_tree_that_outgrows_its_first_edge_buffer_matches_pyrvo():
+    # 40 crossing segments (seed 8): the k-d tree's edge lists overflow the kernel's first
+    # buffer (4 * capacity + 64 ids) in the attempt that succeeds, so the copy into the
+    # grown buffer decides the tree (checked by running the kernel's Python function).
+    rng = np.random.default_rng(8)
+    segments = [rng.uniform(-10, 10, (2, 2)).astype(np.float32) for _ in range(40)]
+    obs = build_obstacles(polygons=[segments])
+    sim = make_sim(PARAMS, segments)
+    n = sim.get_num_obstacle_vertices()
+    assert n == obs.count[0] == 648
+    pts = np.array([sim.get_obstacle_vertex(k).to_tuple() for k in range(n)], np.float32)
+    np.testing.assert_array_equal(obs.point[0, :n], pts)
+    assert sorted(obs.tree_edge[0, :n].tolist()) == list(range(n))
+    state = random_state(np.random.default_rng(9), n_env=1, n_agent=16, half_size=8.0)
+    compare_batch(*state, PARAMS, polygons=[segments])
+
+
 def test_multi_step_trajectory_matches_pyrvo():
     rng = np.random.default_rng(9)
     pos, vel, _, radius, max_speed = random_state(rng, 1, 10, 3.0)
