@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -28,22 +30,37 @@ def _inside(px, py, qx, qy):
     return inside
 
 
-@njit(cache=True)
-def paint_quads(quads, codes, headings, priority, origin, res, surface, heading, prio):
-    """Paint quads into ``surface`` / ``heading`` in place.
+class Quads(NamedTuple):
+    """The quads that :func:`paint_quads` paints."""
 
-    :param quads: float64 [Q, 4, 2] world vertices [m] (any winding).
-    :param codes: uint8 [Q] Surface code per quad.
-    :param headings: float32 [Q] travel direction [rad] of a directed driving
-        quad, NaN otherwise.
+    vertices: np.ndarray  #: float64 [Q, 4, 2] world vertices [m] (any winding)
+    codes: np.ndarray  #: uint8 [Q] Surface code per quad
+    #: float32 [Q] travel direction [rad] of a directed driving quad, NaN otherwise
+    headings: np.ndarray
+
+
+class Canvas(NamedTuple):
+    """The rasters that :func:`paint_quads` paints into, in place."""
+
+    surface: np.ndarray  #: uint8 [Y, X]
+    heading: np.ndarray  #: float32 [Y, X]
+    prio: np.ndarray  #: int8 [Y, X] current priority per cell, -1 when unpainted
+
+
+@njit(cache=True)
+def paint_quads(quad_set, priority, origin, res, canvas):
+    """Paint quads into the canvas's ``surface`` / ``heading`` in place.
+
+    :param quad_set: :class:`Quads`.
     :param priority: int8 [6] priority per code (see :data:`PRIORITY`).
     :param origin: float64 [2]; ``res``: cell size [m].
-    :param surface: uint8 [Y, X]; ``heading``: float32 [Y, X]; ``prio``: int8 [Y, X]
-        (current priority per cell, -1 when unpainted).
+    :param canvas: :class:`Canvas`.
 
     A cell is covered when its centre lies inside the quad. Among equal
     priorities the later quad wins.
     """
+    quads, codes, headings = quad_set
+    surface, heading, prio = canvas
     ny, nx = surface.shape
     qx = np.empty(4)
     qy = np.empty(4)
@@ -99,15 +116,11 @@ def rasterize(
         )
         order = np.argsort(PRIORITY[codes], kind="stable")  # low priority first: fewer writes
         paint_quads(
-            quads[order].astype(np.float64),
-            codes[order],
-            heads[order],
+            Quads(quads[order].astype(np.float64), codes[order], heads[order]),
             PRIORITY,
             np.asarray(origin, np.float64),
             float(res),
-            surface,
-            heading,
-            prio,
+            Canvas(surface, heading, prio),
         )
     heading[surface != Surface.DRIVING] = np.nan
     return surface, heading.astype(np.float16)

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -116,22 +117,37 @@ def footprint_perimeter(inflate_m: float, spacing_m: float = 0.3) -> np.ndarray:
     return np.unique(np.concatenate(pts), axis=0)
 
 
+class Footprint(NamedTuple):
+    """The robot's footprint as :func:`rollout_checks` checks it."""
+
+    outline: np.ndarray  #: float64 [F, 2] outline samples in the body frame [m]
+    half_length: float  #: [m]
+    half_width: float  #: [m]
+
+
+class RoadCheck(NamedTuple):
+    """The off-road cells that :func:`rollout_checks` keeps the outline out of."""
+
+    off: np.ndarray  #: bool [G, G] known off-road BEV cells (G = 0: no road check)
+    cell: float  #: BEV cell side [m]
+
+
 @njit(cache=True)
-def rollout_checks(vs, ws, times, pts, discs, fp, off, cell, hl, hw, agent_horizon):
+def rollout_checks(vs, ws, times, pts, discs, body, road, agent_horizon):
     """Clearances and road exits of S constant-(v, w) rollouts from the origin.
 
     :param vs, ws: float64 [S] commands; ``times`` float64 [K] rollout times [s].
     :param pts: float64 [N, 2] static points (LiDAR hits) in the robot frame [m].
     :param discs: float64 [M, 6] moving discs px, py, vx, vy, radius, class.
-    :param fp: float64 [F, 2] footprint outline samples in the body frame [m].
-    :param off: bool [G, G] known off-road BEV cells (G = 0: no road check).
-    :param cell: BEV cell side [m]; ``hl, hw`` footprint half-extents [m].
+    :param body: :class:`Footprint`; ``road``: :class:`RoadCheck`.
     :param agent_horizon: discs move at constant velocity up to this time, then
         stay where they are [s].
     :returns: clear [S] (min footprint distance to points and discs, minus disc
         radii), ped_clear [S] (pedestrian discs only), off_k [S] (first rollout
         step whose outline touches an off-road cell, K when none).
     """
+    fp, hl, hw = body.outline, body.half_length, body.half_width
+    off, cell = road.off, road.cell
     S = vs.shape[0]
     K = times.shape[0]
     N = pts.shape[0]
@@ -263,8 +279,9 @@ class DWAPlanner:
         stuck = self._stopped_s >= cfg.stuck_s
         agent_h = cfg.stuck_agent_horizon_s if stuck else cfg.horizon_s
         clear, ped_clear, off_k = rollout_checks(
-            vs, ws, times, pts, discs, self._fp, off, cell, HALF_LENGTH, HALF_WIDTH, agent_h
-        )
+            vs, ws, times, pts, discs, Footprint(self._fp, HALF_LENGTH, HALF_WIDTH),
+            RoadCheck(off, cell), agent_h,
+        )  # fmt: skip
         K = times.shape[0]
 
         # Scores. Rollout end poses in closed form.

@@ -277,7 +277,7 @@ class ORCAPlanner:
         v = speed * math.cos(theta) if abs(theta) < math.pi / 2 else 0.0
         cfg = self.config
         if cfg.use_bev and "bev" in obs and v > 0.0 and cfg.road_guard_s > 0:
-            from drlth.planners.dwa import rollout_checks
+            from drlth.planners.dwa import Footprint, RoadCheck, rollout_checks
 
             off = known_offroad(obs["bev"], obs["ranges"])
             wc = min(max(w, -1.0), 1.0)
@@ -290,11 +290,8 @@ class ORCAPlanner:
                 times,
                 np.zeros((0, 2)),
                 np.zeros((0, 6)),
-                self._fp,
-                off,
-                30.0 / off.shape[0],
-                HALF_LENGTH,
-                HALF_WIDTH,
+                Footprint(self._fp, HALF_LENGTH, HALF_WIDTH),
+                RoadCheck(off, 30.0 / off.shape[0]),
                 0.0,
             )
             ok = np.nonzero(off_k >= times.shape[0])[0]

@@ -13,7 +13,7 @@ from drlth.planners.base import (
     moving_discs,
     offroad_points,
 )
-from drlth.planners.dwa import footprint_perimeter, rollout_checks
+from drlth.planners.dwa import Footprint, RoadCheck, footprint_perimeter, rollout_checks
 
 S = 64
 CELL = BEV_SPAN_M / S
@@ -91,30 +91,23 @@ def test_rollout_checks_clearance_and_road_exit():
     # one LiDAR point 5 m ahead: straight at 1 m/s ends (t = 2 s) with the nose 3.1 m
     # from the origin -> 1.9 m clearance; standing still keeps 5 - 1.1 = 3.9 m
     pts = np.array([[5.0, 0.0]])
-    clear, ped, off_k = rollout_checks(
-        vs, ws, times, pts, np.zeros((0, 6)), fp, np.zeros((0, 0), bool), CELL, 1.1, 0.75, 2.0
-    )
+    body = Footprint(fp, 1.1, 0.75)
+    no_road = RoadCheck(np.zeros((0, 0), bool), CELL)
+    clear, ped, off_k = rollout_checks(vs, ws, times, pts, np.zeros((0, 6)), body, no_road, 2.0)
     assert clear[0] == pytest.approx(1.9)
     assert clear[2] == pytest.approx(3.9)
     assert np.all(np.isinf(ped)) and np.all(off_k == 10)
     # a pedestrian walking toward the robot at 1 m/s from 6 m: the stopped robot's
     # clearance is 6 - 2 - 1.1 - 0.3 = 2.6 m at 2 s, 6 - 0.5 - 1.4 = 4.1 m with a 0.5 s horizon
     disc = np.array([[6.0, 0.0, -1.0, 0.0, 0.3, 1.0]])
-    c2, p2, _ = rollout_checks(
-        vs[2:], ws[2:], times, np.zeros((0, 2)), disc, fp, np.zeros((0, 0), bool), CELL, 1.1, 0.75,
-        2.0,
-    )  # fmt: skip
+    c2, p2, _ = rollout_checks(vs[2:], ws[2:], times, np.zeros((0, 2)), disc, body, no_road, 2.0)
     assert c2[0] == pytest.approx(2.6) and p2[0] == pytest.approx(2.6)
-    c3, _, _ = rollout_checks(
-        vs[2:], ws[2:], times, np.zeros((0, 2)), disc, fp, np.zeros((0, 0), bool), CELL, 1.1, 0.75,
-        0.5,
-    )  # fmt: skip
+    c3, _, _ = rollout_checks(vs[2:], ws[2:], times, np.zeros((0, 2)), disc, body, no_road, 0.5)
     assert c3[0] == pytest.approx(4.1)
     # road edge 1.5 m to the left: turning left leaves the road, straight on does not
     off = known_offroad(_road_bev(left_edge_m=1.5), np.full(360, 15.0, np.float32))
-    _, _, k = rollout_checks(
-        vs, ws, times, np.zeros((0, 2)), np.zeros((0, 6)), fp, off, CELL, 1.1, 0.75, 2.0
-    )
+    road = RoadCheck(off, CELL)
+    _, _, k = rollout_checks(vs, ws, times, np.zeros((0, 2)), np.zeros((0, 6)), body, road, 2.0)
     assert k[0] == 10 and k[2] == 10
     assert k[1] < 10
 
@@ -149,11 +142,8 @@ def test_planners_do_not_cut_across_the_kerb(name):
         times,
         np.zeros((0, 2)),
         np.zeros((0, 6)),
-        footprint_perimeter(0.0),
-        off,
-        CELL,
-        1.1,
-        0.75,
+        Footprint(footprint_perimeter(0.0), 1.1, 0.75),
+        RoadCheck(off, CELL),
         1.0,
     )
     assert k[0] == 10
