@@ -193,6 +193,10 @@ class TrainConfig:
     model: dict[str, Any] = field(default_factory=lambda: {"name": "drlth"})
     """drlth.models.ModelConfig fields, checked strictly when the config is loaded (keys,
     types, ranges; ``drlth train`` also checks that the name is a registered model)."""
+    teacher: dict[str, Any] = field(default_factory=dict)
+    """:class:`drlth.rl.teacher.TeacherConfig` fields of the privileged teacher (the
+    recipe's demonstrations and DAgger labels, PPO's imitation term), checked strictly when
+    the config is loaded; empty (default): its defaults."""
     init_weights: str | None = None
     """Directory of a network (``config.json`` + ``model.safetensors``, a trainer checkpoint or
     a run) whose weights start a new run, e.g. the behaviour-cloning warm start of
@@ -253,6 +257,13 @@ class TrainConfig:
         from drlth.models.config import ModelConfig
 
         load_dataclass(ModelConfig, self.model, "model")  # strict: a bad key is an error now
+        if not isinstance(self.teacher, dict):
+            raise ConfigError(
+                f"teacher must be a mapping of TeacherConfig fields, got {self.teacher!r}"
+            )
+        from drlth.rl.teacher import TeacherConfig
+
+        load_dataclass(TeacherConfig, self.teacher, "teacher")
         if self.num_envs < 1 or self.total_timesteps < 1 or self.history < 1:
             raise ConfigError("num_envs, total_timesteps and history must be >= 1")
         if self.checkpoint_every < 1 or self.keep_checkpoints < 1:

@@ -38,6 +38,7 @@ later), ``final/`` the last model.
 from __future__ import annotations
 
 import copy
+import functools
 import json
 import math
 import os
@@ -163,7 +164,8 @@ class Recipe:
         self.factories = {
             "env_factory": env_factory or default_env_factory,
             "model_factory": model_factory or default_model_factory,
-            "teacher_factory": teacher_factory or default_teacher_factory,
+            "teacher_factory": teacher_factory
+            or functools.partial(default_teacher_factory, config=cfg.teacher),
         }
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drlth.errors import ConfigError
+
 __all__ = ["MixedTeacher", "PrivilegedTeacher", "TeacherConfig", "make_teacher"]
 
 
@@ -41,6 +43,16 @@ class TeacherConfig:
     pass_speed: float = 0.4  #: agents slower than this that block the path are passed [m/s]
     pass_m: float = 8.0  #: ... when closer than this [m]
     return_steps: int = 60  #: control steps on the shifted path before returning to it
+    evade_s: float = 0.0
+    """*Decision* (tenth session): 0 (the recipe's teacher so far) or a horizon [s] over
+    which the teacher checks its command against the agents' constant-velocity motion. When
+    that command would bring a pedestrian or a cyclist within ``evade_clear_m`` of
+    the footprint, it takes the speed along the same path curvature (0 to ``v_max``) that
+    keeps the largest clearance. One pedestrian in ten ignores the robot
+    (``ped_ignore_robot_fraction``); stopping alone leaves the robot standing while one
+    walks into it from the side or from behind, which 4 of the teacher's 5 pedestrian
+    collisions on 30 Town07 Task 2 tuning episodes were."""
+    evade_clear_m: float = 0.15  #: clearance [m] below which the command is replaced
     subgoal_cap_m: float | None = 0.0
     """The pursuit point runs at most this far [m] along the route past the env's current
     subgoal (None: no cap, the first teacher). *Decision*: the student sees only the current
@@ -49,6 +61,12 @@ class TeacherConfig:
     with the cap it turns once the subgoal has switched (docs/TRAINING.md). Measured on
     Town02 tuning seeds, 40 episodes: Task 1 40/40 with and without it, Task 2 39/40 with it
     (38/40 without)."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.evade_s <= 5.0:
+            raise ConfigError(f"teacher.evade_s must be in [0, 5] s, got {self.evade_s}")
+        if self.evade_clear_m < 0.0:
+            raise ConfigError(f"teacher.evade_clear_m must be >= 0, got {self.evade_clear_m}")
 
 
 class PrivilegedTeacher:
@@ -65,6 +83,7 @@ class PrivilegedTeacher:
         self._route_id = [None] * self.world.num_envs
         self._offset = np.zeros(self.world.num_envs)  # lateral shift of the path [m]
         self._clear = np.zeros(self.world.num_envs, np.int64)
+        self._body = None  # the footprint of _evade's rollouts, made on first use
 
     def act(self) -> np.ndarray:
         """[E, 2] float32 (v, w) for the current state of every env."""
@@ -152,9 +171,47 @@ class PrivilegedTeacher:
                     self._offset[e] = 0.0
             if abs(kappa) * v > self.w_max:
                 v = self.w_max / abs(kappa)
+            if cfg.evade_s > 0.0:
+                v = self._evade(agents[e], v, kappa)
             wcmd = v * kappa
             out[e] = (np.clip(v, 0.0, self.v_max), np.clip(wcmd, -self.w_max, self.w_max))
         return out
+
+    def _evade(self, agents: np.ndarray, v: float, kappa: float) -> float:
+        """The speed along curvature ``kappa`` that keeps clear of the moving agents over
+        ``evade_s`` (``v`` itself when it keeps ``evade_clear_m``; see :class:`TeacherConfig`).
+
+        :param agents: [k, 7] of ``agents_robot_frame`` (px, py, vx, vy, radius, class, valid).
+        """
+        from drlth.planners.dwa import Footprint, RoadCheck, rollout_checks
+
+        cfg = self.config
+        # pedestrians and cyclists (a vehicle's disc, its half diagonal, is too coarse here)
+        a = agents[(agents[:, 6] > 0) & (agents[:, 5] < 2.5)]
+        if not a.shape[0]:
+            return v
+        # agents that cannot reach the footprint within the horizon do not matter
+        reach = np.hypot(a[:, 0], a[:, 1]) - a[:, 4] - np.hypot(self.half_l, self.half_w)
+        a = a[reach < (np.hypot(a[:, 2], a[:, 3]) + self.v_max) * cfg.evade_s]
+        if not a.shape[0]:
+            return v
+        v_max = min(cfg.v_max, self.v_max)
+        speeds = np.concatenate([[v], np.linspace(0.0, v_max, 9)])
+        if abs(kappa) > 1e-9:
+            speeds = np.minimum(speeds, self.w_max / abs(kappa))
+        times = np.arange(1, int(round(cfg.evade_s / 0.1)) + 1) * 0.1
+        if self._body is None:
+            self._body = Footprint(np.zeros((0, 2)), self.half_l, self.half_w)
+        clear, _, _ = rollout_checks(
+            speeds, speeds * kappa, times, np.zeros((0, 2)), a[:, :6].astype(np.float64),
+            self._body, RoadCheck(np.zeros((0, 0), np.bool_), 1.0), cfg.evade_s,
+        )  # fmt: skip
+        if clear[0] >= cfg.evade_clear_m:
+            return v
+        # the largest clearance; among those within 5 cm of it, the speed nearest to v
+        best = clear.max()
+        near = np.flatnonzero(clear >= best - 0.05)
+        return float(speeds[near[np.argmin(np.abs(speeds[near] - v))]])
 
 
 class MixedTeacher:

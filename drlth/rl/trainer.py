@@ -20,6 +20,7 @@ still restored exactly) and a warning says so.
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from collections.abc import Callable
@@ -73,11 +74,12 @@ def default_env_factory(env_id: str, num_envs: int, seed: int, history: int, **k
     return make_vec(env_id, num_envs=num_envs, seed=seed, history=history, **kwargs)
 
 
-def default_teacher_factory(env):
-    """The privileged teacher of the env (:func:`drlth.rl.teacher.make_teacher`)."""
-    from drlth.rl.teacher import make_teacher
+def default_teacher_factory(env, config: dict[str, Any] | None = None):
+    """The privileged teacher of the env (:func:`drlth.rl.teacher.make_teacher`), with the
+    :class:`~drlth.rl.teacher.TeacherConfig` fields ``config`` (a TrainConfig's ``teacher``)."""
+    from drlth.rl.teacher import TeacherConfig, make_teacher
 
-    return make_teacher(env)
+    return make_teacher(env, load_dataclass(TeacherConfig, config or {}, "teacher"))
 
 
 def default_model_factory(model_cfg: dict) -> torch.nn.Module:
@@ -135,7 +137,9 @@ class Trainer:
         self.cfg = cfg
         self.run_dir = Path(run_dir)
         self.env_factory = env_factory or default_env_factory
-        self.teacher_factory = teacher_factory or default_teacher_factory
+        self.teacher_factory = teacher_factory or functools.partial(
+            default_teacher_factory, config=cfg.teacher
+        )
         self.teacher = None  # the imitation term's labeller, while it is on
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)

@@ -1,5 +1,7 @@
 """The algorithm registry of ``drlth train``: ``algo:``, ``--set`` overrides, load-time checks."""
 
+from types import SimpleNamespace
+
 import pytest
 import yaml
 
@@ -60,6 +62,26 @@ def test_model_is_validated_when_the_config_loads():
         load_dataclass(TrainConfig, {"model": {"name": "drlth", "feature_dm": 32}})
     with pytest.raises(ConfigError, match="model.history"):
         load_dataclass(TrainConfig, {"model": {"name": "drlth", "history": 0}})
+
+
+def test_teacher_is_validated_when_the_config_loads_and_reaches_the_trainer(tmp_path):
+    from drlth.rl.teacher import TeacherConfig
+    from drlth.rl.trainer import Trainer
+
+    with pytest.raises(ConfigError, match="teacher.evade"):
+        load_dataclass(TrainConfig, {"teacher": {"evade": 1.5}})
+    with pytest.raises(ConfigError, match="teacher.evade_s"):
+        load_dataclass(TrainConfig, {"teacher": {"evade_s": -1.0}})
+    cfg = load_dataclass(TrainConfig, {"teacher": {"evade_s": 1.5}, "torch_threads": 0})
+    env = SimpleNamespace(core=SimpleNamespace(world=_teacher_world()))
+    teacher = Trainer(cfg, tmp_path / "run").teacher_factory(env)
+    assert teacher.config == TeacherConfig(evade_s=1.5)
+
+
+def _teacher_world():
+    from drlth.sim.world import WorldConfig
+
+    return SimpleNamespace(num_envs=1, config=WorldConfig())
 
 
 def test_rgl_config_trains_through_drlth_train(tmp_path, capsys):

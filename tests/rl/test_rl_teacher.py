@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from drlth.envs import make_vec
-from drlth.rl.teacher import PrivilegedTeacher
+from drlth.rl.teacher import PrivilegedTeacher, TeacherConfig
 from drlth.rl.vecinfo import final_info_value
 from drlth.sim.scenario import Route
 from drlth.sim.world import WorldConfig
@@ -74,6 +74,32 @@ def test_teacher_steers_around_a_standing_pedestrian_on_the_path():
     assert t._offset[0] > 1.0  # passes on the left (overtaking side)
     a = t.act()[0]
     assert a[0] > 0.5 and a[1] > 0.05  # drives on, turning left
+
+
+def _agents(*rows):
+    a = np.zeros((32, 7), np.float32)
+    for i, r in enumerate(rows):
+        a[i] = (*r, 0.3, 1.0, 1.0)  # pedestrians of radius 0.3 m
+    return a
+
+
+def test_evading_teacher_drives_out_of_the_way_of_a_pedestrian_walking_into_it():
+    crossing = (3.0, -1.5, 0.0, 1.2)  # the one it stops for, as above
+    rear = (-1.2, -0.9, 1.0, 0.6)  # from behind on the right, reaching the robot in ~1.5 s
+
+    def act(agents, evade_s):
+        env = _fake_env(agents)
+        env.core.world.robot_v[:] = 0.0
+        return PrivilegedTeacher(env, TeacherConfig(evade_s=evade_s)).act()[0]
+
+    # stopped for the crossing pedestrian: the first teacher stays, and is hit from behind
+    assert act(_agents(crossing, rear), 0.0)[0] == 0.0
+    # the evading teacher moves on, but not at full speed into the crossing pedestrian
+    v = act(_agents(crossing, rear), 1.5)[0]
+    assert 0.5 <= v < 1.5
+    # with no one walking into it, it keeps the first teacher's commands
+    assert act(_agents(crossing), 1.5)[0] == 0.0
+    np.testing.assert_array_equal(act(_agents(rear), 1.5), act(_agents(rear), 0.0))
 
 
 def _turn_env(sign: float):
