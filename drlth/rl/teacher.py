@@ -53,6 +53,12 @@ class TeacherConfig:
     walks into it from the side or from behind, which 4 of the teacher's 5 pedestrian
     collisions on 30 Town07 Task 2 tuning episodes were."""
     evade_clear_m: float = 0.15  #: clearance [m] below which the command is replaced
+    vehicle_lateral_m: float | None = None
+    """A vehicle's half extent across the path [m] in the corridor check (None: its disc
+    radius, the half diagonal, 2.44 m for the simulator's 4.5 x 1.9 m cars). *Decision*
+    (tenth session): with the half diagonal, a car standing in the next lane 3.5 m to the
+    side is "in the corridor", and the teacher waited behind it until the episode timed out
+    (Town07 Task 2, tuning seed 990,026), while the car yielded to it."""
     subgoal_cap_m: float | None = 0.0
     """The pursuit point runs at most this far [m] along the route past the env's current
     subgoal (None: no cap, the first teacher). *Decision*: the student sees only the current
@@ -65,6 +71,10 @@ class TeacherConfig:
     def __post_init__(self) -> None:
         if not 0.0 <= self.evade_s <= 5.0:
             raise ConfigError(f"teacher.evade_s must be in [0, 5] s, got {self.evade_s}")
+        if self.vehicle_lateral_m is not None and self.vehicle_lateral_m <= 0.0:
+            raise ConfigError(
+                f"teacher.vehicle_lateral_m must be > 0 or null, got {self.vehicle_lateral_m}"
+            )
         if self.evade_clear_m < 0.0:
             raise ConfigError(f"teacher.evade_clear_m must be >= 0, got {self.evade_clear_m}")
 
@@ -140,11 +150,14 @@ class PrivilegedTeacher:
             ok = (a[:, 6] > 0) & (a[:, 5] < 3.5) & (a[:, 0] > 0.0)
             if np.any(ok):
                 r = a[ok, 4]
+                r_lat = r
+                if cfg.vehicle_lateral_m is not None:
+                    r_lat = np.where(a[ok, 5] == 3.0, np.minimum(r, cfg.vehicle_lateral_m), r)
                 # constant-velocity prediction over the next seconds, robot moving at v
                 tau = np.asarray(cfg.predict_s)[:, None]  # [T, 1]
                 px = a[ok, 0][None] + a[ok, 2][None] * tau - v * tau
                 py = a[ok, 1][None] + a[ok, 3][None] * tau
-                inside = (np.abs(py - lane_y) < self.half_w + r + cfg.margin_m) & (
+                inside = (np.abs(py - lane_y) < self.half_w + r_lat + cfg.margin_m) & (
                     px > -self.half_l
                 )
                 # pass slow agents (standing pedestrians) that block the path

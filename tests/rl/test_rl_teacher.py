@@ -102,6 +102,23 @@ def test_evading_teacher_drives_out_of_the_way_of_a_pedestrian_walking_into_it()
     np.testing.assert_array_equal(act(_agents(rear), 1.5), act(_agents(rear), 0.0))
 
 
+def test_a_car_in_the_next_lane_blocks_only_the_disc_teacher():
+    # a 4.5 x 1.9 m car standing 8 m ahead: its disc (the half diagonal, 2.44 m) reaches
+    # into the corridor from 3.5 m to the side, its body (half width 0.95 m) does not
+    def act(py, vehicle_lateral_m):
+        a = np.zeros((32, 7), np.float32)
+        a[0] = (8.0, py, 0.0, 0.0, 2.44, 3.0, 1.0)
+        env = _fake_env(a)
+        env.core.world.robot_v[:] = 0.0
+        cfg = TeacherConfig(vehicle_lateral_m=vehicle_lateral_m)
+        return PrivilegedTeacher(env, cfg).act()[0]
+
+    assert act(3.5, None)[0] == 0.0
+    assert act(3.5, 1.2)[0] > 1.9
+    # the same car 1 m to the side stops both
+    assert act(1.0, None)[0] == 0.0 and act(1.0, 1.2)[0] == 0.0
+
+
 def _turn_env(sign: float):
     """A route straight along x to (10, 0), then turning left (sign 1) or right (-1); the
     robot at (7, 0) driving at 2 m/s with subgoal 1 = (10, 0) current."""
