@@ -227,7 +227,9 @@ class DWAPlanner:
 
     def __init__(self, config: DWAConfig | None = None):
         self.config = config or DWAConfig()
-        self._fp = footprint_perimeter(self.config.offroad_margin_m)
+        self._body = Footprint(
+            footprint_perimeter(self.config.offroad_margin_m), HALF_LENGTH, HALF_WIDTH
+        )
         self._stopped_s = 0.0
 
     def reset(self, seed: int | None = None) -> None:
@@ -279,8 +281,7 @@ class DWAPlanner:
         stuck = self._stopped_s >= cfg.stuck_s
         agent_h = cfg.stuck_agent_horizon_s if stuck else cfg.horizon_s
         clear, ped_clear, off_k = rollout_checks(
-            vs, ws, times, pts, discs, Footprint(self._fp, HALF_LENGTH, HALF_WIDTH),
-            RoadCheck(off, cell), agent_h,
+            vs, ws, times, pts, discs, self._body, RoadCheck(off, cell), agent_h,
         )  # fmt: skip
         K = times.shape[0]
 

@@ -205,9 +205,11 @@ class ORCAPlanner:
 
     def __init__(self, config: ORCAConfig | None = None):
         self.config = config or ORCAConfig()
-        from drlth.planners.dwa import footprint_perimeter
+        from drlth.planners.dwa import Footprint, footprint_perimeter
 
-        self._fp = footprint_perimeter(self.config.road_margin_m)
+        self._body = Footprint(
+            footprint_perimeter(self.config.road_margin_m), HALF_LENGTH, HALF_WIDTH
+        )
 
     def reset(self, seed: int | None = None) -> None:
         """No internal state."""
@@ -277,7 +279,7 @@ class ORCAPlanner:
         v = speed * math.cos(theta) if abs(theta) < math.pi / 2 else 0.0
         cfg = self.config
         if cfg.use_bev and "bev" in obs and v > 0.0 and cfg.road_guard_s > 0:
-            from drlth.planners.dwa import Footprint, RoadCheck, rollout_checks
+            from drlth.planners.dwa import RoadCheck, rollout_checks
 
             off = known_offroad(obs["bev"], obs["ranges"])
             wc = min(max(w, -1.0), 1.0)
@@ -290,7 +292,7 @@ class ORCAPlanner:
                 times,
                 np.zeros((0, 2)),
                 np.zeros((0, 6)),
-                Footprint(self._fp, HALF_LENGTH, HALF_WIDTH),
+                self._body,
                 RoadCheck(off, 30.0 / off.shape[0]),
                 0.0,
             )

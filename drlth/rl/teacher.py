@@ -93,7 +93,11 @@ class PrivilegedTeacher:
         self._route_id = [None] * self.world.num_envs
         self._offset = np.zeros(self.world.num_envs)  # lateral shift of the path [m]
         self._clear = np.zeros(self.world.num_envs, np.int64)
-        self._body = None  # the footprint of _evade's rollouts, made on first use
+        from drlth.planners.dwa import Footprint, RoadCheck
+
+        # _evade's rollouts: the bare box (no outline samples) and no road check
+        self._body = Footprint(np.zeros((0, 2)), self.half_l, self.half_w)
+        self._no_road = RoadCheck(np.zeros((0, 0), np.bool_), 1.0)
 
     def act(self) -> np.ndarray:
         """[E, 2] float32 (v, w) for the current state of every env."""
@@ -196,7 +200,7 @@ class PrivilegedTeacher:
 
         :param agents: [k, 7] of ``agents_robot_frame`` (px, py, vx, vy, radius, class, valid).
         """
-        from drlth.planners.dwa import Footprint, RoadCheck, rollout_checks
+        from drlth.planners.dwa import rollout_checks
 
         cfg = self.config
         # pedestrians and cyclists (a vehicle's disc, its half diagonal, is too coarse here)
@@ -213,11 +217,9 @@ class PrivilegedTeacher:
         if abs(kappa) > 1e-9:
             speeds = np.minimum(speeds, self.w_max / abs(kappa))
         times = np.arange(1, int(round(cfg.evade_s / 0.1)) + 1) * 0.1
-        if self._body is None:
-            self._body = Footprint(np.zeros((0, 2)), self.half_l, self.half_w)
         clear, _, _ = rollout_checks(
             speeds, speeds * kappa, times, np.zeros((0, 2)), a[:, :6].astype(np.float64),
-            self._body, RoadCheck(np.zeros((0, 0), np.bool_), 1.0), cfg.evade_s,
+            self._body, self._no_road, cfg.evade_s,
         )  # fmt: skip
         if clear[0] >= cfg.evade_clear_m:
             return v
