@@ -9,8 +9,9 @@ Both use ``rosbags`` (pure Python; rosbag2 format version 8, sqlite3 or MCAP sto
   the current subgoal (``geometry_msgs/PoseStamped``), the ground-truth agents
   (``std_msgs/Float32MultiArray``, ``/drlth/agents``), the odometry (last), then the
   command (``/cmd_vel``) and its status (``std_msgs/String`` JSON). The writer is closed
-  on every exit (an interrupt or SIGTERM included), so the bag is complete up to the
-  last step and readable.
+  on every exit; SIGINT or SIGTERM ends the recording between two steps, never inside
+  one, so the bag holds whole steps, its ``metadata.yaml`` agrees with its storage, and
+  it is readable.
 * :func:`replay_bag` (``drlth deploy replay``): messages are read in order, checked
   (the needed topics exist, header stamps never go back), grouped by header stamp and fed
   to a fresh Navigator; a group holding odometry is a control tick. Its commands and
@@ -45,22 +46,55 @@ def _storage(name: str):
     return StoragePlugin.MCAP if name == "mcap" else StoragePlugin.SQLITE3
 
 
-@contextlib.contextmanager
-def _sigterm_as_interrupt():
-    """SIGTERM raises KeyboardInterrupt while recording, so the writer gets closed."""
+class _Interrupts:
+    """SIGINT and SIGTERM end a recording between two of its steps, never inside one.
 
-    def handler(signum, frame):
-        raise KeyboardInterrupt
+    Python raises ``KeyboardInterrupt`` between any two bytecodes; one that lands inside
+    ``rosbags``' ``Writer.write`` (after the storage took the message, before the topic's
+    count went up) leaves a bag whose ``metadata.yaml`` disagrees with its storage, and
+    one inside a step leaves the step half written. While recording, both signals are
+    turned into ``KeyboardInterrupt``; inside :meth:`step` the signal is only noted and
+    raised when the step's messages are all written. SIGINT is left alone when it is not
+    Python's default handler (ignored, say, as a shell's background job inherits it).
+    """
 
-    try:
-        old = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread: leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
+    def __init__(self) -> None:
+        self.in_step = False
+        self.pending = False
+
+    def _handler(self, signum, frame) -> None:
+        if self.in_step:
+            self.pending = True
+        else:
+            raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def installed(self):
+        olds = {}
+        try:
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                cur = signal.getsignal(sig)
+                if sig == signal.SIGINT and cur is not signal.default_int_handler:
+                    continue
+                olds[sig] = signal.signal(sig, self._handler)
+        except ValueError:  # not the main thread: leave signals alone
+            pass
+        try:
+            yield self
+        finally:
+            for sig, old in olds.items():
+                signal.signal(sig, old)
+
+    @contextlib.contextmanager
+    def step(self):
+        self.in_step = True
+        try:
+            yield
+        finally:
+            self.in_step = False
+        if self.pending:
+            self.pending = False
+            raise KeyboardInterrupt
 
 
 class BagWriter:
@@ -131,10 +165,14 @@ def record_episode(
         rig = RawSensorRig.from_world(env.core.world)
         frames = rig.allocate(env.core.world.num_envs)
         mount = np.float32(rig.config.lidar.mount_height)
-    with BagWriter(out, storage) as bag, _sigterm_as_interrupt():
+    with BagWriter(out, storage) as bag, _Interrupts().installed() as interrupts:
         ty = bag.types
 
         def on_step(t, inputs, cmd):
+            with interrupts.step():
+                write_step(t, inputs, cmd)
+
+        def write_step(t, inputs, cmd):
             ns = convert.seconds_to_ns(t)
             fpv, bev, scan, goal, odom = inputs
             if rig is not None:
@@ -254,15 +292,18 @@ def replay_bag(
     stamped = tp.cmd_vel.type.endswith("TwistStamped")
     states: dict[str, int] = defaultdict(int)
     cmds, diffs = [], []
-    with BagWriter(out, storage) as w, _sigterm_as_interrupt():
+    with BagWriter(out, storage) as w, _Interrupts().installed() as interrupts:
         for ns, inputs, tick in groups:
             for m in inputs:
                 nav.update(m)
             if not tick:
                 continue
             cmd = nav.step(ns * 1e-9)
-            w.write(tp.cmd_vel.name, ns, convert.twist_msg(w.types, cmd, stamped, robot.base_frame))
-            w.write(tp.status.name, ns, convert.status_msg(w.types, cmd))
+            with interrupts.step():
+                w.write(
+                    tp.cmd_vel.name, ns, convert.twist_msg(w.types, cmd, stamped, robot.base_frame)
+                )
+                w.write(tp.status.name, ns, convert.status_msg(w.types, cmd))
             states[cmd.state.value] += 1
             cmds.append((cmd.v, cmd.w))
             if ns in recorded:

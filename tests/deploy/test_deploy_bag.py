@@ -212,9 +212,35 @@ def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path,
         counts = {c.topic: c.msgcount for c in r.connections}
         n = sum(1 for _ in r.messages())
     assert counts["/odom"] >= 1 and n == sum(counts.values())
+    assert len(set(counts.values())) == 1, counts  # whole steps: every topic as often
     robot = sim_robot()
     groups, recorded = read_inputs(out, robot)
     assert len(groups) >= counts["/cmd_vel"] and len(recorded) == counts["/cmd_vel"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_inside_a_step_ends_the_recording_after_the_step(tmp_path, sig):
+    from rosbags.rosbag2 import Reader
+
+    from drlth.deploy.bag import _Interrupts
+
+    path, written = tmp_path / "b", []
+    msg = None
+    with pytest.raises(KeyboardInterrupt), BagWriter(path, "sqlite3") as w:
+        msg = convert.pose_msg(w.types, 0, "odom", 1.0, 2.0)
+        with _Interrupts().installed() as interrupts:
+            for step in range(3):
+                with interrupts.step():
+                    w.write("/goal_pose", step, msg)
+                    if step == 1:
+                        os.kill(os.getpid(), sig)  # delivered at the next bytecode
+                    w.write("/odom", step, msg)
+                written.append(step)
+    assert written == [0] and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    with Reader(path) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+        assert counts == {"/goal_pose": 2, "/odom": 2}
+        assert sum(1 for _ in r.messages()) == 4
 
 
 def test_cli_bad_arguments_are_one_line_errors(tmp_path, capsys):
