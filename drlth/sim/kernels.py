@@ -453,51 +453,10 @@ def disc_free(
 
 
 @njit(cache=True)
-def pack_env(e, peds, veh, cyc, scene, params, discs, boxes):
-    """Environment ``e``'s part of :func:`pack_primitives` (the same arguments, after
-    ``e``)."""
-    ped_pos, ped_radius, ped_active = peds.pos, peds.radius, peds.active
-    cyc_pos, cyc_radius, cyc_active = cyc.pos, cyc.radius, cyc.active
-    veh_pos, veh_yaw, veh_active = veh.pos, veh.yaw, veh.active
-    veh_length, veh_width = veh.length, veh.width
-    static_box, static_height, static_active = scene[:3]
-    ped_height, cyc_height, veh_height = params.ped_height, params.cyc_height, params.veh_height
-    Mp = ped_active.shape[1]
-    Mc = cyc_active.shape[1]
-    Mv = veh_active.shape[1]
-    Ms = static_active.shape[1]
-    for i in range(Mp):
-        discs[e, i, 0] = ped_pos[e, i, 0]
-        discs[e, i, 1] = ped_pos[e, i, 1]
-        discs[e, i, 2] = ped_radius[e, i] if ped_active[e, i] else 0.0
-        discs[e, i, 3] = ped_height
-    for i in range(Mc):
-        act = cyc_active[e, i]
-        discs[e, Mp + i, 0] = cyc_pos[e, i, 0]
-        discs[e, Mp + i, 1] = cyc_pos[e, i, 1]
-        discs[e, Mp + i, 2] = cyc_radius[e, i] if act else 0.0
-        discs[e, Mp + i, 3] = cyc_height if act else 0.0
-    for i in range(Mv):
-        act = veh_active[e, i]
-        boxes[e, i, 0] = veh_pos[e, i, 0]
-        boxes[e, i, 1] = veh_pos[e, i, 1]
-        boxes[e, i, 2] = veh_yaw[e, i]
-        boxes[e, i, 3] = 0.5 * veh_length[e, i] if act else 0.0
-        boxes[e, i, 4] = 0.5 * veh_width[e, i] if act else 0.0
-        boxes[e, i, 5] = veh_height if act else 0.0
-    for i in range(Ms):
-        act = static_active[e, i]
-        boxes[e, Mv + i, 0] = static_box[e, i, 0]
-        boxes[e, Mv + i, 1] = static_box[e, i, 1]
-        boxes[e, Mv + i, 2] = static_box[e, i, 2]
-        boxes[e, Mv + i, 3] = static_box[e, i, 3] if act else 0.0
-        boxes[e, Mv + i, 4] = static_box[e, i, 4] if act else 0.0
-        boxes[e, Mv + i, 5] = static_height[e, i]
-
-
-@njit(cache=True)
-def pack_primitives(peds, veh, cyc, scene, params, discs, boxes):
-    """The sensor primitives (robot excluded) of every env, written in place.
+def pack_primitives(peds, veh, cyc, scene, params, discs, boxes, lo, hi):
+    """The sensor primitives (robot excluded) of envs ``lo`` to ``hi - 1``, written in
+    place (the step kernel calls it per env, ``World._pack_primitives`` on all of them:
+    one function, not a per-env one and a loop over it, so it compiles once).
 
     ``discs`` [E, Mp + Mc, 4] (x, y, r, h): pedestrians then cyclists; ``boxes``
     [E, Mv + Ms, 6] (cx, cy, yaw, hl, hw, h): vehicles then static obstacles. An
@@ -511,9 +470,46 @@ def pack_primitives(peds, veh, cyc, scene, params, discs, boxes):
     :param params: :class:`~drlth.sim.state.StepParams`: ``ped_height``, ``cyc_height``
         and ``veh_height``.
     :param discs: float32 [E, Mp + Mc, 4] out; ``boxes``: float32 [E, Mv + Ms, 6] out.
+    :param lo: the first env; ``hi``: one past the last.
     """
-    for e in range(peds.active.shape[0]):
-        pack_env(e, peds, veh, cyc, scene, params, discs, boxes)
+    ped_pos, ped_radius, ped_active = peds.pos, peds.radius, peds.active
+    cyc_pos, cyc_radius, cyc_active = cyc.pos, cyc.radius, cyc.active
+    veh_pos, veh_yaw, veh_active = veh.pos, veh.yaw, veh.active
+    veh_length, veh_width = veh.length, veh.width
+    static_box, static_height, static_active = scene[:3]
+    ped_height, cyc_height, veh_height = params.ped_height, params.cyc_height, params.veh_height
+    Mp = ped_active.shape[1]
+    Mc = cyc_active.shape[1]
+    Mv = veh_active.shape[1]
+    Ms = static_active.shape[1]
+    for e in range(lo, hi):
+        for i in range(Mp):
+            discs[e, i, 0] = ped_pos[e, i, 0]
+            discs[e, i, 1] = ped_pos[e, i, 1]
+            discs[e, i, 2] = ped_radius[e, i] if ped_active[e, i] else 0.0
+            discs[e, i, 3] = ped_height
+        for i in range(Mc):
+            act = cyc_active[e, i]
+            discs[e, Mp + i, 0] = cyc_pos[e, i, 0]
+            discs[e, Mp + i, 1] = cyc_pos[e, i, 1]
+            discs[e, Mp + i, 2] = cyc_radius[e, i] if act else 0.0
+            discs[e, Mp + i, 3] = cyc_height if act else 0.0
+        for i in range(Mv):
+            act = veh_active[e, i]
+            boxes[e, i, 0] = veh_pos[e, i, 0]
+            boxes[e, i, 1] = veh_pos[e, i, 1]
+            boxes[e, i, 2] = veh_yaw[e, i]
+            boxes[e, i, 3] = 0.5 * veh_length[e, i] if act else 0.0
+            boxes[e, i, 4] = 0.5 * veh_width[e, i] if act else 0.0
+            boxes[e, i, 5] = veh_height if act else 0.0
+        for i in range(Ms):
+            act = static_active[e, i]
+            boxes[e, Mv + i, 0] = static_box[e, i, 0]
+            boxes[e, Mv + i, 1] = static_box[e, i, 1]
+            boxes[e, Mv + i, 2] = static_box[e, i, 2]
+            boxes[e, Mv + i, 3] = static_box[e, i, 3] if act else 0.0
+            boxes[e, Mv + i, 4] = static_box[e, i, 4] if act else 0.0
+            boxes[e, Mv + i, 5] = static_height[e, i]
 
 
 class Subgoals(NamedTuple):

@@ -10,7 +10,7 @@ collision check, then the pedestrians' new goals and the final primitives; then 
 sensors of the chunk's environments. :func:`run_chunks` runs the chunks side by side,
 one per thread (the kernel releases the GIL), with one fork and join per step and no
 serial stage between them. Each stage is a per-env function (``integrate_env``,
-``traffic_env``, ``orca_env``, ``observe_env``, ...; the batched ``traffic_step``,
+``traffic_env``, ``orca_env``, ...; the batched ``traffic_step``,
 ``orca_velocities`` and ``SensorRig.observe`` loop over the same ones), so it computes
 exactly what running the stages one after the other over all envs computes
 (``tests/sim/world/test_physics_fused.py``, for 1, 2, 3, 7 and 64 chunks).
@@ -31,8 +31,8 @@ from concurrent.futures import ThreadPoolExecutor
 from numba import njit
 
 from drlth.sim.crowd.orca import orca_env
-from drlth.sim.kernels import goals_env, integrate_env, pack_env, robot_env
-from drlth.sim.sensors.rig import observe_env
+from drlth.sim.kernels import goals_env, integrate_env, pack_primitives, robot_env
+from drlth.sim.sensors.rig import observe_batch
 from drlth.sim.traffic.kernels import (
     Obstacles,
     TrafficParams,
@@ -42,19 +42,8 @@ from drlth.sim.traffic.kernels import (
 )
 
 
-@njit(cache=True)
-def _orca_env(e, c):
-    # c: an OrcaStep; every agent sees its neighbours' old velocities: into out, then copied
-    orca_env(e, c)
-    vel = c.vel
-    out = c.out
-    for i in range(vel.shape[1]):
-        vel[e, i, 0] = out[e, i, 0]
-        vel[e, i, 1] = out[e, i, 1]
-
-
 @njit(cache=True, nogil=True)
-def physics_step(world, crowd, sensor, lo, hi):
+def physics_step(world, crowd, lo, hi):
     """Advance environments ``lo`` to ``hi - 1`` by ``params.n_sub`` physics sub-steps of
     ``params.sub_dt`` seconds (:func:`run_chunks` calls it for each chunk of envs, on
     its own thread; it releases the GIL).
@@ -76,9 +65,6 @@ def physics_step(world, crowd, sensor, lo, hi):
     :param crowd: ``None`` (the pedestrians' velocities are already set), or first set
         them with ORCA, as :func:`~drlth.sim.crowd.orca.orca_velocities` would: an
         :class:`~drlth.sim.crowd.orca.OrcaStep` over ``peds``' arrays.
-    :param sensor: ``None``, or render every env's sensors at the end of the step, as
-        :func:`~drlth.sim.sensors.rig.observe_batch` would: a
-        :class:`~drlth.sim.sensors.rig.SensorArgs` (``SensorRig.kernel_args``).
     :param lo: the first env of the chunk; ``hi``: one past its last.
     """
     robot, peds, veh, cyc, lanes, scene, params, buf = world
@@ -96,21 +82,26 @@ def physics_step(world, crowd, sensor, lo, hi):
     path, cand, src, near, blk, dec = traffic_scratch(
         hi - lo, mv, cyc.pos.shape[1], traffic_boxes.shape[1], mp, vp, cp
     )
-    # The physics of the chunk's envs, then their sensors (rendering the envs one after
-    # the other keeps the sensor tables in cache; interleaving physics and sensors per env
-    # was 5 % slower on one thread).
+    # The physics of the chunk's envs (step_chunk then renders their sensors: rendering
+    # the envs one after the other keeps the sensor tables in cache; interleaving physics
+    # and sensors per env was 5 % slower on one thread).
     obst = Obstacles(traffic_boxes, traffic_box_vel, ped_discs, ped_vel)
     tpar = TrafficParams(sub_dt, vp, cp)
     for e in range(lo, hi):
         k = e - lo
         scr = TrafficScratch(path[k], cand[k], src[k], near[k], blk[k], dec[k])
         if crowd is not None:
-            _orca_env(e, crowd)
+            # every agent sees its neighbours' old velocities: into out, then copied
+            orca_env(e, crowd)
+            c_vel, c_out = crowd.vel, crowd.out
+            for i in range(c_vel.shape[1]):
+                c_vel[e, i, 0] = c_out[e, i, 0]
+                c_vel[e, i, 1] = c_out[e, i, 1]
         for i in range(mp):
             blocked[e, i] = False
         for _ in range(n_sub):
             integrate_env(e, peds, scene, sub_dt)
-            pack_env(e, peds, veh, cyc, scene, params, discs, boxes)
+            pack_primitives(peds, veh, cyc, scene, params, discs, boxes, e, e + 1)
             traffic_boxes[e, 0, 0] = pose[e, 0]
             traffic_boxes[e, 0, 1] = pose[e, 1]
             traffic_boxes[e, 0, 2] = pose[e, 2]
@@ -125,10 +116,25 @@ def physics_step(world, crowd, sensor, lo, hi):
             traffic_env(e, lanes, env_seed, veh, cyc, obst, tpar, scr)
             robot_env(e, robot, peds, veh, cyc, scene, sub_dt, buf)
         goals_env(e, peds, scene, params)
-        pack_env(e, peds, veh, cyc, scene, params, discs, boxes)
+        pack_primitives(peds, veh, cyc, scene, params, discs, boxes, e, e + 1)
+
+
+def step_chunk(world, crowd, sensor, lo, hi) -> None:
+    """One chunk of :func:`run_chunks`: :func:`physics_step` on envs ``lo`` to ``hi - 1``,
+    then, when ``sensor`` is not ``None``, their sensors at the end of the step
+    (:func:`~drlth.sim.sensors.rig.observe_batch` with ``sensor``, a
+    :class:`~drlth.sim.sensors.rig.SensorArgs` from ``SensorRig.kernel_args``). Both
+    kernels release the GIL.
+
+    Two kernels and not one: called from the step kernel, the sensors' code was linked,
+    optimised and compiled to machine code once more inside it, on top of its compilation
+    for the first frame's ``observe_batch`` (docs/ARCHITECTURE.md, "Compile time on a cold
+    cache").
+    """
+    physics_step(world, crowd, lo, hi)
     if sensor is not None:
-        for e in range(lo, hi):
-            observe_env(e, pose, discs, boxes, sensor)
+        buf = world.buf
+        observe_batch(world.robot.pose, buf.discs, buf.boxes, sensor, lo, hi)
 
 
 class _Pool:
@@ -156,7 +162,7 @@ _POOL = _Pool()
 
 
 def run_chunks(args: tuple, n_env: int, n_threads: int) -> None:
-    """Run :func:`physics_step` (``args``: its arguments before ``lo``, ``hi``) over
+    """Run :func:`step_chunk` (``args``: its arguments before ``lo``, ``hi``) over
     ``n_threads`` chunks of consecutive envs (clamped to 1..``n_env``): the first on the
     calling thread, each other on a worker thread. The kernel releases the GIL, so the
     chunks run side by side; every chunk has finished when this returns, and the first
@@ -165,15 +171,15 @@ def run_chunks(args: tuple, n_env: int, n_threads: int) -> None:
     """
     n = max(1, min(int(n_threads), n_env))
     if n == 1:
-        physics_step(*args, 0, n_env)
+        step_chunk(*args, 0, n_env)
         return
     pool = _POOL.get(n - 1)
     futures = [
-        pool.submit(physics_step, *args, c * n_env // n, (c + 1) * n_env // n) for c in range(1, n)
+        pool.submit(step_chunk, *args, c * n_env // n, (c + 1) * n_env // n) for c in range(1, n)
     ]
     error: BaseException | None = None
     try:
-        physics_step(*args, 0, n_env // n)
+        step_chunk(*args, 0, n_env // n)
     except BaseException as ex:  # wait for the other chunks before raising
         error = ex
     for f in futures:

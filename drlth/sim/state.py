@@ -1,10 +1,10 @@
 """Named groups of the arrays and parameters that the fused step kernel takes.
 
 :func:`~drlth.sim.physics.physics_step` passes them on, as they are, to its per-env
-stages: :func:`~drlth.sim.kernels.integrate_env`, :func:`~drlth.sim.kernels.pack_env`,
-:func:`~drlth.sim.kernels.robot_env`, :func:`~drlth.sim.kernels.goals_env` (which
-:class:`~drlth.sim.world.World` also calls with groups it builds from its arrays, as
-it does :func:`~drlth.sim.kernels.pack_primitives`) and the traffic's ``traffic_env``.
+stages: :func:`~drlth.sim.kernels.integrate_env`, :func:`~drlth.sim.kernels.robot_env`,
+the traffic's ``traffic_env``, :func:`~drlth.sim.kernels.pack_primitives` and
+:func:`~drlth.sim.kernels.goals_env` (these two :class:`~drlth.sim.world.World` also
+calls, with groups it builds from its arrays).
 
 Each group is a :class:`typing.NamedTuple`: Numba takes heterogeneous named tuples in
 nopython mode, with ``cache=True`` (a ``jitclass`` could not be cached), and a kernel

@@ -351,7 +351,7 @@ class World(EpisodeLayout):
         tr = self.traffic
         pack_primitives(
             self._ped_arrays(), tr.vehicle_arrays(), tr.cyclist_arrays(), self._scene(),
-            self._step_params(), self.discs, self.boxes,
+            self._step_params(), self.discs, self.boxes, 0, self.num_envs,
         )  # fmt: skip
 
     def _ped_arrays(self) -> Pedestrians:

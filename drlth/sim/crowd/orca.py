@@ -248,7 +248,6 @@ def _agent_line(agent, other, inv_th, inv_dt, share, self_first, lines, k):
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True)
 def orca_scratch(n_env, n_vert, max_neighbors):
     """Scratch of :func:`orca_env` for ``n_env`` envs with ``n_vert`` obstacle vertices:
     (lines, nbi, nbd, onb, onb_d, stack), one row per env (never allocated per agent)."""

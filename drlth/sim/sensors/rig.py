@@ -1,7 +1,7 @@
 """SensorRig: LiDAR ranges, BEV map and FPV mask of many environments in one call.
 
-Per environment, in one Numba function (:func:`observe_env`; the step kernel calls it
-for each env of its chunk, :func:`observe_batch` for a few envs on the calling thread):
+Per environment, in one Numba function (:func:`observe_batch`, over a range of envs: the
+step calls it on each chunk of envs, :meth:`SensorRig.observe` on a few envs):
 
 1. LiDAR scan (exact agent and occluder hits) -> ranges [R];
 2. LiDAR weather (dropout, spurious returns) -> reported ranges + BEV visibility;
@@ -62,43 +62,37 @@ class SensorArgs(NamedTuple):
     cells: np.ndarray
 
 
-@njit(cache=True)
-def observe_env(e, pose, discs, boxes, s):
-    """Environment ``e``'s part of :func:`observe_batch` (arguments as there)."""
-    w = s.weather[e]
-    sd = s.seed[e]
-    st = s.step[e]
-    wpar = s.wtab[w]
-    p = pose[e]
-    d = discs[e]
-    b = boxes[e]
-    ranges = s.ranges[e]
-    vis = s.vis[e]
-    cells = s.cells[e]
-    bev = s.bev[e]
-    fpv = s.fpv[e]
-    lidar_scan(p, d, b, s.beams, s.grid, ranges)
-    lidar_weather(ranges, vis, s.beams.max_range, wpar, sd, st)
-    bev_render(p, d, b, vis, s.bev_tables, s.grid, cells, bev)
-    bev_flip(bev, wpar[P_BEV_FLIP], sd, st)
-    fpv_render(p, d, b, s.cam_tables, s.grid, s.occ[e], cells, fpv)
-    fpv_weather(fpv, s.cam_tables.pix, s.p_miss[w], s.miss_any[w], wpar[P_CAM_FLIP], sd, st)
-
-
-@njit(cache=True)
-def observe_batch(pose, discs, boxes, s):
-    """All sensors of E environments (see the module docstring), one after the other on
-    the calling thread. The step kernel renders them per env
-    (:func:`~drlth.sim.physics.physics_step`); what is left to this kernel (the first frame
-    of an episode, :meth:`SensorRig.observe`) is a few envs at a time, where waking the
-    worker threads would cost more than it saves, and one kernel for both compiles once.
+@njit(cache=True, nogil=True)
+def observe_batch(pose, discs, boxes, s, lo, hi):
+    """The sensors of environments ``lo`` to ``hi - 1`` (see the module docstring), one
+    after the other on the calling thread (it releases the GIL). The step runs it on each
+    chunk of envs after that chunk's physics (:func:`drlth.sim.physics.run_chunks`), and
+    :meth:`SensorRig.observe` on a few envs for the first frame of an episode: one kernel
+    for both, so the sensors compile once.
 
     :param pose: float64 [E, 3]; discs float32 [E, Md, 4]; boxes float32 [E, Mb, 6].
     :param s: :class:`SensorArgs` for these E envs: the fpv, bev and ranges buffers are
-        written.
+        written (rows ``lo`` to ``hi - 1``).
     """
-    for e in range(pose.shape[0]):
-        observe_env(e, pose, discs, boxes, s)
+    for e in range(lo, hi):
+        w = s.weather[e]
+        sd = s.seed[e]
+        st = s.step[e]
+        wpar = s.wtab[w]
+        p = pose[e]
+        d = discs[e]
+        b = boxes[e]
+        ranges = s.ranges[e]
+        vis = s.vis[e]
+        cells = s.cells[e]
+        bev = s.bev[e]
+        fpv = s.fpv[e]
+        lidar_scan(p, d, b, s.beams, s.grid, ranges)
+        lidar_weather(ranges, vis, s.beams.max_range, wpar, sd, st)
+        bev_render(p, d, b, vis, s.bev_tables, s.grid, cells, bev)
+        bev_flip(bev, wpar[P_BEV_FLIP], sd, st)
+        fpv_render(p, d, b, s.cam_tables, s.grid, s.occ[e], cells, fpv)
+        fpv_weather(fpv, s.cam_tables.pix, s.p_miss[w], s.miss_any[w], wpar[P_CAM_FLIP], sd, st)
 
 
 class SensorRig:
@@ -190,7 +184,7 @@ class SensorRig:
         """The arguments of :func:`observe_batch` after the scene (no checks): the frame
         (weather int64 [E], seed uint64 [E], step int64 [E]), the rig's tables, and the
         buffers ``out`` (fpv, bev, ranges from :meth:`allocate`) with scratch for their E
-        envs. Also used by the fused step (:func:`drlth.sim.physics.physics_step`)."""
+        envs. Also used by the step (:func:`drlth.sim.physics.run_chunks`)."""
         c = self.config
         fpv, bev, ranges = out
         e = fpv.shape[0]
@@ -276,5 +270,5 @@ class SensorRig:
                     f"out buffer {name} must be a C-contiguous {np.dtype(dt).name} array of "
                     f"shape {shape}, got {a.dtype} {a.shape}"
                 )
-        observe_batch(pose, discs, boxes, self.kernel_args(weather, seed, step, out))
+        observe_batch(pose, discs, boxes, self.kernel_args(weather, seed, step, out), 0, e)
         return fpv, bev, ranges

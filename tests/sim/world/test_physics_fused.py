@@ -174,7 +174,7 @@ def test_run_chunks_covers_every_env_once_on_several_threads(monkeypatch, n_env,
     from drlth.sim import physics
 
     rec = _Recorder(delay=0.01)
-    monkeypatch.setattr(physics, "physics_step", rec)
+    monkeypatch.setattr(physics, "step_chunk", rec)
     run_chunks(("a", "b"), n_env, n_threads)
     n = min(n_threads, n_env)
     spans = sorted((lo, hi) for lo, hi, _ in rec.calls)
@@ -189,7 +189,7 @@ def test_run_chunks_raises_a_chunks_error_after_every_chunk_finished(monkeypatch
     from drlth.sim import physics
 
     rec = _Recorder(fail=3, delay=0.05)  # the second of three chunks of 9 envs
-    monkeypatch.setattr(physics, "physics_step", rec)
+    monkeypatch.setattr(physics, "step_chunk", rec)
     with pytest.raises(ZeroDivisionError, match="chunk 3"):
         run_chunks((), 9, 3)
     assert sorted(lo for lo, _, _ in rec.calls) == [0, 3, 6]
@@ -200,7 +200,7 @@ def _child(q):
     from drlth.sim import physics
 
     rec = _Recorder()
-    physics.physics_step = rec
+    physics.step_chunk = rec
     physics.run_chunks((), 6, 2)
     q.put(sorted((int(lo), int(hi)) for lo, hi, _ in rec.calls))
 
@@ -212,7 +212,7 @@ def test_run_chunks_works_in_a_forked_child_of_a_process_that_used_it(monkeypatc
 
     from drlth.sim import physics
 
-    monkeypatch.setattr(physics, "physics_step", _Recorder())
+    monkeypatch.setattr(physics, "step_chunk", _Recorder())
     run_chunks((), 6, 2)  # the parent's pool exists
     ctx = mp.get_context("fork")
     q = ctx.Queue()
