@@ -36,7 +36,7 @@ from drlth.sim.sensors.raster import SensorMap, chebyshev_clearance, pack_map
 
 
 class SensorArgs(NamedTuple):
-    """The arguments of :func:`observe_env` after the scene, by name
+    """The arguments of :func:`observe_batch` after the scene, by name
     (:meth:`SensorRig.kernel_args`): the step's frame, the rig's tables (built once, read
     only; the sensors' own groups, as their kernels take them), the output buffers and
     scratch."""
