@@ -51,10 +51,11 @@ class _Interrupts:
 
     Python raises ``KeyboardInterrupt`` between any two bytecodes; one that lands inside
     ``rosbags``' ``Writer.write`` (after the storage took the message, before the topic's
-    count went up) leaves a bag whose ``metadata.yaml`` disagrees with its storage, and
-    one inside a step leaves the step half written. While recording, both signals are
-    turned into ``KeyboardInterrupt``; inside :meth:`step` the signal is only noted and
-    raised when the step's messages are all written. SIGINT is left alone when it is not
+    count went up) leaves a bag whose ``metadata.yaml`` disagrees with its storage, one
+    inside a step leaves the step half written, and one inside ``Writer.close`` leaves no
+    ``metadata.yaml``. While recording, both signals are turned into ``KeyboardInterrupt``;
+    inside :meth:`step` (a step's messages, and the closing of the bag) the signal is only
+    noted, and raised when that is done. SIGINT is left alone when it is not
     Python's default handler (ignored, say, as a shell's background job inherits it).
     """
 
@@ -100,7 +101,11 @@ class _Interrupts:
 class BagWriter:
     """A rosbags writer with one connection per topic, closed on exit."""
 
-    def __init__(self, path: str | Path, storage: str = "mcap") -> None:
+    def __init__(
+        self, path: str | Path, storage: str = "mcap", interrupts: _Interrupts | None = None
+    ) -> None:
+        """``interrupts``: the recording's :class:`_Interrupts`; a signal that arrives
+        while the bag is being closed then waits until it is closed."""
         from rosbags.rosbag2 import Writer
 
         path = Path(path)
@@ -110,13 +115,18 @@ class BagWriter:
         self.writer = Writer(path, version=8, storage_plugin=_storage(storage))
         self.conns: dict[str, object] = {}
         self.count = 0
+        self.interrupts = interrupts
 
     def __enter__(self) -> BagWriter:
         self.writer.open()
         return self
 
     def __exit__(self, *exc) -> None:
-        self.writer.close()
+        if self.interrupts is None:
+            self.writer.close()
+            return
+        with self.interrupts.step():
+            self.writer.close()
 
     def write(self, topic: str, ns: int, msg) -> None:
         """Serialise ``msg`` (a rosbags message) on ``topic`` at ``ns`` nanoseconds."""
@@ -165,7 +175,7 @@ def record_episode(
         rig = RawSensorRig.from_world(env.core.world)
         frames = rig.allocate(env.core.world.num_envs)
         mount = np.float32(rig.config.lidar.mount_height)
-    with BagWriter(out, storage) as bag, _Interrupts().installed() as interrupts:
+    with _Interrupts().installed() as interrupts, BagWriter(out, storage, interrupts) as bag:
         ty = bag.types
 
         def on_step(t, inputs, cmd):
@@ -292,7 +302,7 @@ def replay_bag(
     stamped = tp.cmd_vel.type.endswith("TwistStamped")
     states: dict[str, int] = defaultdict(int)
     cmds, diffs = [], []
-    with BagWriter(out, storage) as w, _Interrupts().installed() as interrupts:
+    with _Interrupts().installed() as interrupts, BagWriter(out, storage, interrupts) as w:
         for ns, inputs, tick in groups:
             for m in inputs:
                 nav.update(m)

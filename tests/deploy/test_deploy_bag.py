@@ -243,6 +243,27 @@ def test_a_signal_inside_a_step_ends_the_recording_after_the_step(tmp_path, sig)
         assert sum(1 for _ in r.messages()) == 4
 
 
+def test_a_signal_while_the_bag_closes_waits_until_it_is_closed(tmp_path):
+    from rosbags.rosbag2 import Reader
+
+    from drlth.deploy.bag import _Interrupts
+
+    path = tmp_path / "b"
+    with pytest.raises(KeyboardInterrupt):
+        with _Interrupts().installed() as interrupts, BagWriter(path, "mcap", interrupts) as w:
+            w.write("/odom", 0, convert.pose_msg(w.types, 0, "odom", 1.0, 2.0))
+            close = w.writer.close
+
+            def close_after_a_signal():
+                os.kill(os.getpid(), signal.SIGTERM)  # delivered at the next bytecode
+                close()
+
+            w.writer.close = close_after_a_signal
+    assert (path / "metadata.yaml").is_file()
+    with Reader(path) as r:
+        assert [c.msgcount for c in r.connections] == [1]
+
+
 def test_cli_bad_arguments_are_one_line_errors(tmp_path, capsys):
     out = str(tmp_path / "r")
     assert main(["sim", "record", "--task", "3", "--out", out, "--onnx", "x.onnx"]) == 2
