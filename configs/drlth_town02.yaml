@@ -7,10 +7,18 @@
 # Resume: drlth train configs/drlth_town02.yaml --resume runs/drlth-recipe
 # The first shipped policy was trained by separate commands: configs/drlth_town02_90min.yaml.
 # PPO alone at the paper's budget: configs/drlth_town02_paper.yaml.
-seed: 0
+seed: 2                         # the shipped checkpoint's run (rule10ev-s2, TRAINING.md)
 total_timesteps: 2000000        # unused with a recipe: each PPO phase has its own timesteps
 num_envs: 8
 history: 6                      # frames t-5..t (paper)
+env_kwargs:
+  scenario:
+    subgoal_max_deviation_m: null   # decision: train on subgoals every 10 m only (no extra
+                                    # subgoals in curves; evaluation keeps them): students
+                                    # trained with them left the road on Town03 (TRAINING.md)
+teacher:                        # decision: the teacher that gets out of the way (DECISIONS.md)
+  evade_s: 1.5
+  vehicle_lateral_m: 1.2
 init_log_std: -3.0              # decision: std 0.05 at the start of each PPO phase; std 0.22
                                 # drowned the reward in the acceleration penalty (TRAINING.md)
 model:
