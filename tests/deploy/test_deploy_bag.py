@@ -218,14 +218,23 @@ def test_interrupted_recording_leaves_a_closed_readable_bag(tmp_path, onnx_path,
     assert len(groups) >= counts["/cmd_vel"] and len(recorded) == counts["/cmd_vel"]
 
 
+@pytest.fixture
+def python_sigint():
+    """Python's own SIGINT handler, as in a foreground shell: a background job (``nohup
+    ... &``) inherits SIGINT ignored, and a recording leaves an ignored SIGINT alone."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_a_signal_inside_a_step_ends_the_recording_after_the_step(tmp_path, sig):
+def test_a_signal_inside_a_step_ends_the_recording_after_the_step(tmp_path, sig, python_sigint):
     from rosbags.rosbag2 import Reader
 
     from drlth.deploy.bag import _Interrupts
 
+    old_term = signal.getsignal(signal.SIGTERM)
     path, written = tmp_path / "b", []
-    msg = None
     with pytest.raises(KeyboardInterrupt), BagWriter(path, "sqlite3") as w:
         msg = convert.pose_msg(w.types, 0, "odom", 1.0, 2.0)
         with _Interrupts().installed() as interrupts:
@@ -236,7 +245,10 @@ def test_a_signal_inside_a_step_ends_the_recording_after_the_step(tmp_path, sig)
                         os.kill(os.getpid(), sig)  # delivered at the next bytecode
                     w.write("/odom", step, msg)
                 written.append(step)
-    assert written == [0] and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert written == [0]
+    # the handlers are the ones from before the recording again
+    assert signal.getsignal(signal.SIGTERM) is old_term
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     with Reader(path) as r:
         counts = {c.topic: c.msgcount for c in r.connections}
         assert counts == {"/goal_pose": 2, "/odom": 2}
