@@ -104,8 +104,9 @@ class BagWriter:
     def __init__(
         self, path: str | Path, storage: str = "mcap", interrupts: _Interrupts | None = None
     ) -> None:
-        """``interrupts``: the recording's :class:`_Interrupts`; a signal that arrives
-        while the bag is being closed then waits until it is closed."""
+        """``interrupts``: the recording's installed :class:`_Interrupts`; a signal that
+        arrives while the bag is being closed then waits until it is closed (without one,
+        a fresh instance that no handler reports to, so closing just closes)."""
         from rosbags.rosbag2 import Writer
 
         path = Path(path)
@@ -115,16 +116,13 @@ class BagWriter:
         self.writer = Writer(path, version=8, storage_plugin=_storage(storage))
         self.conns: dict[str, object] = {}
         self.count = 0
-        self.interrupts = interrupts
+        self.interrupts = interrupts or _Interrupts()
 
     def __enter__(self) -> BagWriter:
         self.writer.open()
         return self
 
     def __exit__(self, *exc) -> None:
-        if self.interrupts is None:
-            self.writer.close()
-            return
         with self.interrupts.step():
             self.writer.close()
 

@@ -6,13 +6,13 @@ then the sensors), each a parallel region of its own or a serial loop. Environme
 are independent, so :func:`physics_step` runs the whole sequence of each environment
 of a chunk of consecutive environments: ORCA's new velocities (when the crowd model is
 ORCA), per sub-step pedestrian integration, primitives, traffic and the robot with its
-collision check, then the pedestrians' new goals and the final primitives; then the
-sensors of the chunk's environments. :func:`run_chunks` runs the chunks side by side,
-one per thread (the kernel releases the GIL), with one fork and join per step and no
-serial stage between them. Each stage is a per-env function (``integrate_env``,
-``traffic_env``, ``orca_env``, ...; the batched ``traffic_step``,
-``orca_velocities`` and ``SensorRig.observe`` loop over the same ones), so it computes
-exactly what running the stages one after the other over all envs computes
+collision check, then the pedestrians' new goals and the final primitives;
+:func:`step_chunk` then renders the sensors of the chunk's environments in a second kernel.
+:func:`run_chunks` runs the chunks side by side, one per thread (both kernels release the
+GIL), with one fork and join per step and no serial stage between them. Each stage is a
+per-env function (``integrate_env``, ``traffic_env``, ``orca_env``, ...; the batched
+``traffic_step``, ``orca_velocities`` and ``SensorRig.observe`` loop over the same ones),
+so it computes exactly what running the stages one after the other over all envs computes
 (``tests/sim/world/test_physics_fused.py``, for 1, 2, 3, 7 and 64 chunks).
 
 The kernel is serial, and the threads are Python's, because Numba's ``prange`` made the
